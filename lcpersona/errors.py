@@ -1,0 +1,71 @@
+"""The one exception tree of lcpersona.
+
+::
+
+    LcPersonaError
+     +-- ParameterError (also a ValueError)   bad StyleParams / StyleTable content
+     +-- PlanningError                         a planner used wrongly (not an infeasible QP:
+     |                                         that is a status on the result)
+     +-- ScenarioError (also a ValueError)     bad scenario file or scenario content
+     +-- SimulationError                       the closed loop could not run
+     +-- DatasetError                          sweep design, store or analysis problems
+     +-- RagError                              RAG dataset, embedder, index, prompt problems
+          +-- LLMError                         an LLM backend failed (carries backend and cause)
+
+The CLI turns every ``LcPersonaError`` into a one-line message and a non-zero exit code.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "DatasetError",
+    "LLMError",
+    "LcPersonaError",
+    "ParameterError",
+    "PlanningError",
+    "RagError",
+    "ScenarioError",
+    "SimulationError",
+]
+
+
+class LcPersonaError(Exception):
+    """Base of every error lcpersona raises on purpose."""
+
+
+class ParameterError(LcPersonaError, ValueError):
+    """A parameter value or a parameter file is invalid."""
+
+
+class PlanningError(LcPersonaError):
+    """A planner was called with an inconsistent problem (wrong shapes, unknown option)."""
+
+
+class ScenarioError(LcPersonaError, ValueError):
+    """A scenario file or scenario object is invalid."""
+
+
+class SimulationError(LcPersonaError):
+    """The closed-loop simulation could not run."""
+
+
+class DatasetError(LcPersonaError):
+    """A sweep design, result store or analysis step failed."""
+
+
+class RagError(LcPersonaError):
+    """The RAG dataset, embedder, index or prompt failed."""
+
+
+class LLMError(RagError):
+    """An LLM backend failed.
+
+    Attributes:
+        backend: the backend id (e.g. ``"openai:http://127.0.0.1:8080/v1"``).
+        cause: a short description of the underlying failure.
+    """
+
+    def __init__(self, message: str, *, backend: str, cause: str = "") -> None:
+        super().__init__(message)
+        self.backend = backend
+        self.cause = cause

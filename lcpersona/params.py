@@ -1,0 +1,489 @@
+"""The 12 tunable planning parameters, their sweep ranges and the style tables.
+
+A :class:`StyleParams` is one executable parameter set: four speed-QP weights, the two
+longitudinal acceleration bounds, four path-QP weights, the ADC buffer and the lateral
+slope bound (paper Tables "Personalized Parameter Space" and "Representative Parameter
+Mapping"). A :class:`StyleTable` maps ``(Style, Level)`` to a :class:`StyleParams`, optionally
+with the KPIs that were measured for the row.
+
+Level semantics: the paper's text says a higher level is a stronger expression of the style,
+but its printed table orders the aggressive rows the other way (its aggressive L1 is the most
+dynamic, T_LC 2.48 s). :data:`PAPER_TABLE` keeps the printed table verbatim under its own
+labels; tables that lcpersona derives itself use the text's rule (L3 = strongest).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, fields
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
+
+from lcpersona.errors import ParameterError
+
+__all__ = [
+    "PAPER_TABLE",
+    "PARAM_NAMES",
+    "SWEEP_RANGES",
+    "Level",
+    "ParamRange",
+    "Style",
+    "StyleParams",
+    "StyleTable",
+]
+
+
+class Style(StrEnum):
+    """A driving style."""
+
+    AGGRESSIVE = "aggressive"
+    NORMAL = "normal"
+    CONSERVATIVE = "conservative"
+
+    @classmethod
+    def parse(cls, value: str | Style) -> Style:
+        """Parse a style name (case-insensitive); raise :class:`ParameterError` otherwise."""
+        if isinstance(value, Style):
+            return value
+        key = str(value).strip().lower()
+        for member in cls:
+            if member.value == key:
+                return member
+        allowed = ", ".join(m.value for m in cls)
+        raise ParameterError(f"Unknown style {value!r}; allowed: {allowed}.")
+
+
+class Level(StrEnum):
+    """An intensity level of a style (L3 = strongest for derived tables)."""
+
+    L1 = "L1"
+    L2 = "L2"
+    L3 = "L3"
+
+    @classmethod
+    def parse(cls, value: str | int | Level) -> Level:
+        """Parse ``"L2"``, ``"l2"``, ``"2"`` or ``2``; raise :class:`ParameterError` otherwise."""
+        if isinstance(value, Level):
+            return value
+        key = str(value).strip().upper()
+        if key in {"1", "2", "3"}:
+            key = "L" + key
+        for member in cls:
+            if member.value == key:
+                return member
+        allowed = ", ".join(m.value for m in cls)
+        raise ParameterError(f"Unknown level {value!r}; allowed: {allowed}.")
+
+    @property
+    def rank(self) -> int:
+        """0, 1 or 2."""
+        return int(self.value[1]) - 1
+
+
+@dataclass(frozen=True)
+class ParamRange:
+    """A closed range ``[low, high]`` of one parameter, in the parameter's unit."""
+
+    low: float
+    high: float
+
+    def grid(self, n: int) -> tuple[float, ...]:
+        """``n`` equally spaced values from ``low`` to ``high`` (both included)."""
+        if n < 1:
+            raise ParameterError(f"The number of grid values must be an int in the range [1, inf). Got {n} instead.")
+        if n == 1:
+            return ((self.low + self.high) / 2.0,)
+        step = (self.high - self.low) / (n - 1)
+        return tuple(round(self.low + i * step, 12) for i in range(n))
+
+
+# (low, high, inclusive) of what construction accepts: the physical validity, not the sweep range.
+_Bound = tuple[float, float, bool, bool]
+_NONNEG: _Bound = (0.0, math.inf, True, False)
+
+
+@dataclass(frozen=True, kw_only=True)
+class StyleParams:
+    """The 12 personalised planning parameters.
+
+    Speed QP (piecewise-jerk speed optimizer, knots every dt = 0.1 s):
+
+    Attributes:
+        w_s: weight on (s_i - s_ref_i)^2 [1/m^2].
+        w_v: weight on (v_i - v_ref_i)^2 [s^2/m^2].
+        w_a: weight on a_i^2 [s^4/m^2].
+        w_j: weight on ((a_{i+1} - a_i)/dt)^2 [s^6/m^2].
+        a_min: lower longitudinal acceleration bound [m/s^2], < 0.
+        a_max: upper longitudinal acceleration bound [m/s^2], > 0.
+        w_l: weight on l_i^2, offset from the target-lane centre [1/m^2].
+        w_dl: weight on l'_i^2 (l' = dl/ds) [-]; Apollo multiplies it by max(v^2, 5).
+        w_ddl: weight on l''_i^2 [m^2].
+        w_dddl: weight on ((l''_{i+1} - l''_i)/ds)^2 [m^4].
+        delta_adc: ADC buffer that widens the lane-change corridor around the car [m], >= 0.
+        dl_max: bound on |l'_i| [-], > 0.
+    """
+
+    w_s: float
+    w_v: float
+    w_a: float
+    w_j: float
+    a_min: float
+    a_max: float
+    w_l: float
+    w_dl: float
+    w_ddl: float
+    w_dddl: float
+    delta_adc: float
+    dl_max: float
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f"The {f.name!r} parameter of StyleParams must be a float. Got {value!r} instead.")
+            low, high, low_closed, high_closed = _VALID[f.name]
+            ok = math.isfinite(value)
+            ok = ok and (value >= low if low_closed else value > low)
+            ok = ok and (value <= high if high_closed else value < high)
+            if not ok:
+                lo = ("[" if low_closed else "(") + _fmt(low)
+                hi = _fmt(high) + ("]" if high_closed else ")")
+                raise ParameterError(
+                    f"The {f.name!r} parameter of StyleParams must be a float in the range "
+                    f"{lo}, {hi}. Got {value!r} instead."
+                )
+            object.__setattr__(self, f.name, float(value))
+
+    def to_dict(self) -> dict[str, float]:
+        """The 12 parameters by name, in the paper's column order."""
+        return {name: float(getattr(self, name)) for name in PARAM_NAMES}
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], *, source: str = "parameters") -> StyleParams:
+        """Build from a mapping with exactly the 12 names; raise :class:`ParameterError` otherwise."""
+        missing = [n for n in PARAM_NAMES if n not in data]
+        unknown = sorted(k for k in data if k not in PARAM_NAMES)
+        if missing:
+            raise ParameterError(
+                f"{source}: missing parameter(s) {', '.join(missing)}; expected: {', '.join(PARAM_NAMES)}."
+            )
+        if unknown:
+            raise ParameterError(
+                f"{source}: unknown parameter(s) {', '.join(unknown)}; expected: {', '.join(PARAM_NAMES)}."
+            )
+        values: dict[str, float] = {}
+        for name in PARAM_NAMES:
+            raw = data[name]
+            try:
+                values[name] = float(raw)
+            except (TypeError, ValueError):
+                raise ParameterError(
+                    f"The {name!r} parameter of StyleParams must be a float. Got {raw!r} instead."
+                ) from None
+        return cls(**values)
+
+    @classmethod
+    def load(cls, path: str | Path) -> StyleParams:
+        """Read one parameter set from a JSON file: ``{"w_s": ..., ...}`` (or ``{"params": {...}}``)."""
+        p = Path(path)
+        data = _read_json(p)
+        if isinstance(data, dict) and "params" in data and isinstance(data["params"], dict):
+            data = data["params"]
+        if not isinstance(data, dict):
+            raise ParameterError(f"{p}: expected a JSON object with the 12 parameters.")
+        return cls.from_mapping(data, source=str(p))
+
+    def replace(self, **changes: float) -> StyleParams:
+        """A copy with some parameters changed (validated)."""
+        values = self.to_dict()
+        for k, v in changes.items():
+            if k not in values:
+                raise ParameterError(f"Unknown parameter {k!r}; expected one of: {', '.join(PARAM_NAMES)}.")
+            values[k] = v
+        return StyleParams(**values)
+
+
+def _fmt(x: float) -> str:
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:g}"
+
+
+PARAM_NAMES: tuple[str, ...] = (
+    "w_s", "w_v", "w_a", "w_j", "a_min", "a_max",
+    "w_l", "w_dl", "w_ddl", "w_dddl", "delta_adc", "dl_max",
+)  # fmt: skip
+
+_VALID: dict[str, _Bound] = {
+    "w_s": _NONNEG,
+    "w_v": _NONNEG,
+    "w_a": _NONNEG,
+    "w_j": _NONNEG,
+    "a_min": (-math.inf, 0.0, False, False),
+    "a_max": (0.0, math.inf, False, False),
+    "w_l": _NONNEG,
+    "w_dl": _NONNEG,
+    "w_ddl": _NONNEG,
+    "w_dddl": _NONNEG,
+    "delta_adc": _NONNEG,
+    "dl_max": (0.0, math.inf, False, False),
+}
+
+#: The paper's sweep ranges (Table "Personalized Parameter Space"), in each parameter's unit.
+SWEEP_RANGES: dict[str, ParamRange] = {
+    "w_s": ParamRange(0.6, 1.2),
+    "w_v": ParamRange(10.0, 30.0),
+    "w_a": ParamRange(0.3, 1.5),
+    "w_j": ParamRange(0.2, 3.0),
+    "a_min": ParamRange(-3.0, -2.5),
+    "a_max": ParamRange(2.5, 3.0),
+    "w_l": ParamRange(0.1, 4.0),
+    "w_dl": ParamRange(5.0, 20.0),
+    "w_ddl": ParamRange(100.0, 1200.0),
+    "w_dddl": ParamRange(3000.0, 50000.0),
+    "delta_adc": ParamRange(0.3, 1.0),
+    "dl_max": ParamRange(0.4, 4.0),
+}
+
+
+Key = tuple[Style, Level]
+
+
+class StyleTable(Mapping[Key, StyleParams]):
+    """A mapping ``(Style, Level) -> StyleParams`` with optional per-row KPIs.
+
+    Files: JSON ``{"name": str, "level_rule": str, "rows": [{"style", "level", "params": {...},
+    "kpis": {...}}]}`` or CSV with columns ``style, level`` + the 12 parameters + any numeric KPI
+    columns. Loading validates every row with the same rules as :class:`StyleParams`.
+    """
+
+    def __init__(
+        self,
+        rows: Mapping[Key, StyleParams],
+        *,
+        name: str = "custom",
+        kpis: Mapping[Key, Mapping[str, float]] | None = None,
+        level_rule: str = "L3 = strongest expression of the style",
+    ) -> None:
+        self._rows: dict[Key, StyleParams] = {}
+        for (style, level), params in rows.items():
+            key = (Style.parse(style), Level.parse(level))
+            if key in self._rows:
+                raise ParameterError(f"Style table {name!r}: duplicate row {key[0].value} {key[1].value}.")
+            self._rows[key] = params
+        self._kpis: dict[Key, dict[str, float]] = {}
+        for (style, level), values in (kpis or {}).items():
+            self._kpis[(Style.parse(style), Level.parse(level))] = {k: float(v) for k, v in values.items()}
+        self.name = name
+        self.level_rule = level_rule
+
+    def __getitem__(self, key: Key) -> StyleParams:
+        style, level = key
+        k = (Style.parse(style), Level.parse(level))
+        try:
+            return self._rows[k]
+        except KeyError:
+            have = ", ".join(f"{s.value} {lv.value}" for s, lv in self._rows)
+            raise ParameterError(
+                f"Style table {self.name!r} has no row {k[0].value} {k[1].value}; it has: {have}."
+            ) from None
+
+    def __iter__(self) -> Iterator[Key]:
+        return iter(sorted(self._rows, key=lambda k: (list(Style).index(k[0]), k[1].rank)))
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def kpis(self, style: Style | str, level: Level | str) -> dict[str, float]:
+        """The KPIs stored for a row (empty when none)."""
+        return dict(self._kpis.get((Style.parse(style), Level.parse(level)), {}))
+
+    # ------------------------------------------------------------------ files
+    def to_records(self) -> list[dict[str, Any]]:
+        """One flat dict per row: style, level, the 12 parameters, then the KPIs."""
+        out: list[dict[str, Any]] = []
+        for key in self:
+            rec: dict[str, Any] = {"style": key[0].value, "level": key[1].value}
+            rec.update(self._rows[key].to_dict())
+            rec.update(self._kpis.get(key, {}))
+            out.append(rec)
+        return out
+
+    def to_json(self) -> str:
+        rows = [
+            {
+                "style": k[0].value,
+                "level": k[1].value,
+                "params": self._rows[k].to_dict(),
+                **({"kpis": self._kpis[k]} if k in self._kpis else {}),
+            }
+            for k in self
+        ]
+        return json.dumps({"name": self.name, "level_rule": self.level_rule, "rows": rows}, indent=2)
+
+    def to_csv(self) -> str:
+        records = self.to_records()
+        kpi_cols: list[str] = []
+        for rec in records:
+            for c in rec:
+                if c not in ("style", "level", *PARAM_NAMES) and c not in kpi_cols:
+                    kpi_cols.append(c)
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=["style", "level", *PARAM_NAMES, *kpi_cols], lineterminator="\n")
+        writer.writeheader()
+        for rec in records:
+            writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in rec.items()})
+        return buf.getvalue()
+
+    def save(self, path: str | Path) -> Path:
+        """Write JSON (``.json``) or CSV (``.csv``), chosen by the suffix."""
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix == ".json":
+            text = self.to_json()
+        elif suffix == ".csv":
+            text = self.to_csv()
+        else:
+            raise ParameterError(f"{p}: unsupported style-table format {suffix or '(none)'!r}; allowed: .json, .csv.")
+        p.parent.mkdir(parents=True, exist_ok=True)
+        tmp = p.with_name(p.name + ".tmp")
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(p)
+        return p
+
+    @classmethod
+    def load(cls, path: str | Path) -> StyleTable:
+        """Read a table written by :meth:`save` (or by hand in the same layout)."""
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix == ".json":
+            return cls._from_json(_read_json(p), source=str(p))
+        if suffix == ".csv":
+            try:
+                text = p.read_text(encoding="utf-8")
+            except OSError as exc:
+                raise ParameterError(f"{p}: cannot read style table ({exc.strerror}).") from None
+            return cls._from_csv(text, source=str(p))
+        raise ParameterError(f"{p}: unsupported style-table format {suffix or '(none)'!r}; allowed: .json, .csv.")
+
+    @classmethod
+    def _from_json(cls, data: Any, *, source: str) -> StyleTable:
+        if not isinstance(data, dict) or not isinstance(data.get("rows"), list):
+            raise ParameterError(f"{source}: expected a JSON object with a 'rows' list.")
+        rows: dict[Key, StyleParams] = {}
+        kpis: dict[Key, dict[str, float]] = {}
+        for i, row in enumerate(data["rows"]):
+            where = f"{source} row {i + 1}"
+            if not isinstance(row, dict) or "style" not in row or "level" not in row or "params" not in row:
+                raise ParameterError(f"{where}: expected an object with 'style', 'level' and 'params'.")
+            key = (_parse_in(Style.parse, row["style"], where), _parse_in(Level.parse, row["level"], where))
+            if key in rows:
+                raise ParameterError(f"{where}: duplicate row {key[0].value} {key[1].value}.")
+            if not isinstance(row["params"], dict):
+                raise ParameterError(f"{where}: 'params' must be an object with the 12 parameters.")
+            rows[key] = _params_in(row["params"], where)
+            if isinstance(row.get("kpis"), dict):
+                kpis[key] = {k: float(v) for k, v in row["kpis"].items() if _is_number(v)}
+        return cls(
+            rows,
+            name=str(data.get("name", Path(source).stem)),
+            kpis=kpis,
+            level_rule=str(data.get("level_rule", "L3 = strongest expression of the style")),
+        )
+
+    @classmethod
+    def _from_csv(cls, text: str, *, source: str) -> StyleTable:
+        reader = csv.DictReader(io.StringIO(text))
+        header = reader.fieldnames or []
+        need = ["style", "level", *PARAM_NAMES]
+        missing = [c for c in need if c not in header]
+        if missing:
+            raise ParameterError(f"{source}: missing column(s) {', '.join(missing)}; expected: {', '.join(need)}.")
+        rows: dict[Key, StyleParams] = {}
+        kpis: dict[Key, dict[str, float]] = {}
+        for i, rec in enumerate(reader):
+            where = f"{source} row {i + 1}"
+            key = (_parse_in(Style.parse, rec["style"], where), _parse_in(Level.parse, rec["level"], where))
+            if key in rows:
+                raise ParameterError(f"{where}: duplicate row {key[0].value} {key[1].value}.")
+            rows[key] = _params_in({n: rec[n] for n in PARAM_NAMES}, where)
+            extra = {k: float(v) for k, v in rec.items() if k not in need and k is not None and _is_number(v)}
+            if extra:
+                kpis[key] = extra
+        if not rows:
+            raise ParameterError(f"{source}: the style table has no rows.")
+        return cls(rows, name=Path(source).stem, kpis=kpis)
+
+
+def _parse_in(parser: Any, value: Any, where: str) -> Any:
+    try:
+        return parser(value)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
+
+
+def _params_in(data: Mapping[str, Any], where: str) -> StyleParams:
+    try:
+        return StyleParams.from_mapping(data, source=where)
+    except ParameterError as exc:
+        msg = str(exc)
+        raise ParameterError(msg if msg.startswith(where) else f"{where}: {msg}") from None
+
+
+def _is_number(v: Any) -> bool:
+    if isinstance(v, bool):
+        return False
+    try:
+        float(v)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _read_json(p: Path) -> Any:
+    try:
+        return json.loads(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ParameterError(f"{p}: cannot read file ({exc.strerror}).") from None
+    except json.JSONDecodeError as exc:
+        raise ParameterError(f"{p}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}).") from None
+
+
+def _paper_row(*values: float) -> StyleParams:
+    return StyleParams(**dict(zip(PARAM_NAMES, values, strict=True)))
+
+
+#: The paper's Table "Representative Parameter Mapping", verbatim (its aggressive L1 is the most
+#: dynamic row, opposite to the text's level rule; kept as printed). KPIs: the paper's Table
+#: "Lane-change KPIs" (T_LC [s], max|a_y| [m/s^2], mean E_ay [m^2/s^3]).
+PAPER_TABLE = StyleTable(
+    {
+        (Style.AGGRESSIVE, Level.L1): _paper_row(0.6, 30, 0.3, 0.2, -3.0, 3.0, 3.0, 5.0, 200, 5000, 0.5, 3.0),
+        (Style.AGGRESSIVE, Level.L2): _paper_row(0.6, 30, 0.3, 0.2, -3.0, 3.0, 2.0, 4.0, 100, 3000, 0.3, 3.0),
+        (Style.AGGRESSIVE, Level.L3): _paper_row(0.8, 25, 0.5, 0.2, -3.0, 3.0, 1.0, 4.0, 300, 8000, 0.5, 2.0),
+        (Style.NORMAL, Level.L1): _paper_row(0.8, 15, 0.7, 1.5, -2.75, 2.75, 0.7, 10, 700, 12000, 0.7, 1.2),
+        (Style.NORMAL, Level.L2): _paper_row(0.8, 15, 0.7, 1.5, -2.75, 2.75, 0.7, 10, 500, 20000, 0.7, 1.2),
+        (Style.NORMAL, Level.L3): _paper_row(0.8, 15, 0.7, 1.5, -2.75, 2.75, 0.7, 12, 700, 20000, 0.7, 1.6),
+        (Style.CONSERVATIVE, Level.L1): _paper_row(1.0, 10, 1.0, 3.0, -2.5, 2.5, 0.4, 20, 1200, 20000, 1.0, 0.5),
+        (Style.CONSERVATIVE, Level.L2): _paper_row(1.0, 10, 1.5, 3.0, -2.5, 2.5, 0.2, 20, 1200, 50000, 1.0, 0.4),
+        (Style.CONSERVATIVE, Level.L3): _paper_row(1.0, 10, 1.5, 3.0, -2.5, 2.5, 0.4, 20, 1200, 60000, 1.0, 1.0),
+    },
+    name="paper",
+    kpis={
+        (Style.AGGRESSIVE, Level.L1): {"T_lc": 2.4790, "max_abs_ay": 3.5362, "E_ay": 17.6299},
+        (Style.AGGRESSIVE, Level.L2): {"T_lc": 3.3800, "max_abs_ay": 3.3918, "E_ay": 16.4673},
+        (Style.AGGRESSIVE, Level.L3): {"T_lc": 3.7150, "max_abs_ay": 3.3688, "E_ay": 14.1935},
+        (Style.NORMAL, Level.L1): {"T_lc": 3.7675, "max_abs_ay": 3.1043, "E_ay": 12.0857},
+        (Style.NORMAL, Level.L2): {"T_lc": 4.2017, "max_abs_ay": 2.9980, "E_ay": 10.4531},
+        (Style.NORMAL, Level.L3): {"T_lc": 4.4467, "max_abs_ay": 2.9901, "E_ay": 9.2197},
+        (Style.CONSERVATIVE, Level.L1): {"T_lc": 5.1692, "max_abs_ay": 2.8463, "E_ay": 7.6423},
+        (Style.CONSERVATIVE, Level.L2): {"T_lc": 5.5450, "max_abs_ay": 2.6409, "E_ay": 4.1332},
+        (Style.CONSERVATIVE, Level.L3): {"T_lc": 6.1725, "max_abs_ay": 2.0355, "E_ay": 2.4949},
+    },
+    level_rule="as printed in the paper (aggressive L1 is its most dynamic row)",
+)

@@ -1,0 +1,242 @@
+"""Apollo-style piecewise-jerk path optimizer in the Frenet frame of a reference line.
+
+The state at knot i (s_i = s0 + i ds) is (l_i, l'_i, l''_i) with ' = d/ds. For a lane change,
+the frame is the target lane's reference line, so l = 0 is the target-lane centre.
+
+Bounds: l in the lane-change corridor (see :func:`lane_change_corridor`), |l'| <= dl_max,
+|l''| <= kappa_max of the vehicle, |l'''| <= steering-rate limit / (wheel_base * v).
+Cost: w_l l^2 + w_dl' l'^2 + w_ddl' l''^2 + w_dddl' ((l''_{i+1} - l''_i)/ds)^2 plus an end-state
+weight on l_{N-1}, where the primed weights are the style's weights times a speed factor chosen by
+:class:`LateralWeightScaling` (see docs/planning.md for why the default is ``SPEED``):
+
+- ``APOLLO``: w_dl x max(v^2, 5), the others as given (what Apollo's path optimizer does);
+- ``SPEED`` (default): the k-th derivative's weight times (v / 1 m/s)^k, k = 1, 2, 3;
+- ``NONE``: the weights as given.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+import numpy.typing as npt
+
+from lcpersona.errors import PlanningError
+from lcpersona.params import StyleParams
+from lcpersona.planning.qp import (
+    APOLLO_PATH_SETTINGS,
+    APOLLO_SCALE,
+    PATH_SETTINGS,
+    UNIT_SCALE,
+    OsqpSettings,
+    PiecewiseJerkQP,
+    PiecewiseJerkSolution,
+    PiecewiseJerkSpec,
+    QPStatus,
+)
+from lcpersona.vehicle import DEFAULT_VEHICLE, VehicleParams
+
+__all__ = [
+    "LateralWeightScaling",
+    "PathOptimizer",
+    "PathPlan",
+    "PathProblem",
+    "lane_change_corridor",
+    "path_horizon",
+    "plan_path",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Apollo's end-state weight on l_{N-1}.
+END_STATE_WEIGHT = 1000.0
+
+
+class LateralWeightScaling(Enum):
+    """How the path QP's derivative weights depend on the current speed."""
+
+    APOLLO = "apollo"
+    SPEED = "speed"
+    NONE = "none"
+
+    def factors(self, speed: float) -> tuple[float, float, float]:
+        """Multipliers of (w_dl, w_ddl, w_dddl) at ``speed`` [m/s]."""
+        if self is LateralWeightScaling.APOLLO:
+            return (max(speed * speed, 5.0), 1.0, 1.0)
+        if self is LateralWeightScaling.SPEED:
+            v = max(speed, 1.0)
+            return (v, v * v, v * v * v)
+        return (1.0, 1.0, 1.0)
+
+
+def path_horizon(cruise_speed: float, *, min_length: float = 100.0, time_horizon: float = 8.0) -> float:
+    """Apollo's path length: max(100 m, cruise speed x 8 s) [m]."""
+    return max(min_length, cruise_speed * time_horizon)
+
+
+def lane_change_corridor(
+    lane_lower: float,
+    lane_upper: float,
+    *,
+    car_width: float,
+    l_adc: float,
+    delta_adc: float,
+) -> tuple[float, float]:
+    """Bounds on the car's centre l [m]: the lane edges less half the car width, widened to hold
+    the car's current centre ``l_adc`` plus ``delta_adc`` on either side (Apollo's
+    ``extend_adc_buffer``)."""
+    half = car_width / 2.0
+    lo = min(lane_lower + half, l_adc - delta_adc)
+    hi = max(lane_upper - half, l_adc + delta_adc)
+    return lo, hi
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class PathProblem:
+    """One path-planning problem in the Frenet frame.
+
+    Attributes:
+        l0, dl0, ddl0: initial offset [m], slope [-], curvature-like l'' [1/m].
+        speed: current speed [m/s] (scales the l' weight, sets the l''' bound).
+        length: path length [m] (Apollo: :func:`path_horizon` of the cruise speed).
+        ds: knot spacing [m] (Apollo: 0.5).
+        l_lower, l_upper: corridor per knot (N,) or scalar [m].
+        l_target: offset the cost pulls to (0 = reference-line centre) [m].
+        vehicle: for the l'' and l''' bounds.
+        end_weight: weight on (l_{N-1} - l_target)^2.
+        weight_scaling: speed factors on the derivative weights.
+    """
+
+    l0: float
+    dl0: float = 0.0
+    ddl0: float = 0.0
+    speed: float
+    length: float
+    ds: float = 0.5
+    l_lower: float | FloatArray
+    l_upper: float | FloatArray
+    l_target: float = 0.0
+    vehicle: VehicleParams = DEFAULT_VEHICLE
+    end_weight: float = END_STATE_WEIGHT
+    weight_scaling: LateralWeightScaling = LateralWeightScaling.SPEED
+
+    @property
+    def n(self) -> int:
+        """Number of knots, length / ds + 1."""
+        return round(self.length / self.ds) + 1
+
+    @property
+    def s(self) -> FloatArray:
+        """Knot stations relative to the start [m], shape (N,)."""
+        return np.arange(self.n, dtype=np.float64) * self.ds
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class PathPlan:
+    """A solved (or failed) path; arrays have shape (N,) and are NaN when not ``ok``."""
+
+    status: QPStatus
+    s: FloatArray
+    l: FloatArray
+    dl: FloatArray
+    ddl: FloatArray
+    dddl: FloatArray
+    cost: float
+    iterations: int
+    solve_time: float
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status.ok
+
+
+class PathOptimizer:
+    """Keeps one OSQP workspace per horizon shape and re-solves with update + warm start.
+
+    Args:
+        exact_jerk: exact jerk cost (default) or Apollo's as-shipped cost.
+        settings: OSQP settings (:data:`PATH_SETTINGS` by default; Apollo's are :data:`APOLLO_PATH_SETTINGS`).
+        warm_start: reuse the workspace between calls (False = set up every call, as Apollo).
+        scale: block scale factors of (l, l', l'') (unit by default; Apollo: 1, 10, 100).
+    """
+
+    def __init__(
+        self,
+        *,
+        exact_jerk: bool = True,
+        settings: OsqpSettings = PATH_SETTINGS,
+        warm_start: bool = True,
+        scale: tuple[float, float, float] = UNIT_SCALE,
+    ) -> None:
+        self.exact_jerk = exact_jerk
+        self.settings = settings
+        self.warm_start = warm_start
+        self.scale = scale
+        self._qps: dict[tuple[int, float], PiecewiseJerkQP] = {}
+        self.last_solution: PiecewiseJerkSolution | None = None
+
+    def spec(self, problem: PathProblem, params: StyleParams) -> PiecewiseJerkSpec:
+        n = problem.n
+        w_x = np.full(n, params.w_l)
+        w_x[-1] += problem.end_weight
+        f_dl, f_ddl, f_dddl = problem.weight_scaling.factors(problem.speed)
+        kappa = problem.vehicle.kappa_max
+        dddl = problem.vehicle.dkappa_max(problem.speed)
+        return PiecewiseJerkSpec.build(
+            n,
+            x_init=(problem.l0, problem.dl0, problem.ddl0),
+            x_bounds=(problem.l_lower, problem.l_upper),
+            dx_bounds=(-params.dl_max, params.dl_max),
+            ddx_bounds=(-kappa, kappa),
+            jerk_bounds=(-dddl, dddl),
+            w_x=w_x,
+            x_ref=problem.l_target,
+            w_dx=params.w_dl * f_dl,
+            w_ddx=params.w_ddl * f_ddl,
+            w_dddx=params.w_dddl * f_dddl,
+        )
+
+    @classmethod
+    def apollo(cls, *, exact_jerk: bool = False) -> PathOptimizer:
+        """Apollo as shipped: its OSQP settings, its 1/10/100 block scaling, a fresh workspace
+        every call and (by default) its as-shipped jerk cost."""
+        return cls(exact_jerk=exact_jerk, settings=APOLLO_PATH_SETTINGS, warm_start=False, scale=APOLLO_SCALE)
+
+    def qp(self, n: int, ds: float) -> PiecewiseJerkQP:
+        key = (n, round(ds, 9))
+        qp = self._qps.get(key)
+        if qp is None:
+            qp = PiecewiseJerkQP(n, ds, exact_jerk=self.exact_jerk, settings=self.settings, scale=self.scale)
+            self._qps[key] = qp
+        return qp
+
+    def plan(self, problem: PathProblem, params: StyleParams, *, shift: int = 0) -> PathPlan:
+        """Solve ``problem`` with the style ``params``; ``shift`` as in :meth:`PiecewiseJerkQP.solve`."""
+        if problem.ds <= 0 or problem.length <= 0 or not math.isfinite(problem.speed):
+            raise PlanningError(
+                f"ds and length must be > 0 and speed finite; got ds={problem.ds}, "
+                f"length={problem.length}, speed={problem.speed}."
+            )
+        spec = self.spec(problem, params)
+        sol = self.qp(problem.n, problem.ds).solve(spec, warm_start=self.warm_start, shift=shift)
+        self.last_solution = sol
+        return PathPlan(
+            status=sol.status,
+            s=problem.s,
+            l=sol.x,
+            dl=sol.dx,
+            ddl=sol.ddx,
+            dddl=sol.jerk,
+            cost=sol.cost,
+            iterations=sol.iterations,
+            solve_time=sol.solve_time,
+            message=sol.message,
+        )
+
+
+def plan_path(problem: PathProblem, params: StyleParams, *, exact_jerk: bool = True) -> PathPlan:
+    """One-shot convenience: a fresh :class:`PathOptimizer` solving ``problem``."""
+    return PathOptimizer(exact_jerk=exact_jerk).plan(problem, params)

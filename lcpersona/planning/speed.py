@@ -1,0 +1,190 @@
+"""Apollo-style piecewise-jerk speed optimizer (the final stage of Apollo's speed planning).
+
+The state at knot i (t_i = i dt) is (s_i, v_i, a_i). Bounds: s from the ST boundaries,
+v in [0, v_limit], a in [a_min, a_max] of the style, jerk in [-4, 2] m/s^3 by default.
+Cost: w_s (s - s_ref)^2 + w_v (v - v_ref)^2 + w_a a^2 + w_j ((a_{i+1} - a_i)/dt)^2 with
+v_ref = min(v_cruise, v_limit) and an optional curvature penalty p_i v_i^2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from lcpersona.errors import PlanningError
+from lcpersona.params import StyleParams
+from lcpersona.planning.qp import (
+    APOLLO_SCALE,
+    APOLLO_SPEED_SETTINGS,
+    SPEED_SETTINGS,
+    UNIT_SCALE,
+    OsqpSettings,
+    PiecewiseJerkQP,
+    PiecewiseJerkSolution,
+    PiecewiseJerkSpec,
+    QPStatus,
+)
+
+__all__ = ["SpeedOptimizer", "SpeedPlan", "SpeedProblem", "plan_speed"]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class SpeedProblem:
+    """One speed-planning problem.
+
+    Attributes:
+        s0, v0, a0: initial station [m], speed [m/s], acceleration [m/s^2].
+        v_cruise: desired cruise speed [m/s].
+        v_limit: speed limit [m/s], scalar or per knot (N,).
+        dt: knot spacing [s] (Apollo: 0.1).
+        horizon: planning horizon [s] (Apollo: 7).
+        s_lower, s_upper: station bounds per knot (N,) from the ST boundaries [m]; None = s0 / +inf.
+        s_ref: reference station per knot (N,) [m]; None = s0 + v0 t (the coarse profile of a
+            cruise at the current speed, which is what Apollo's DP step gives on an open road).
+        jerk_bounds: longitudinal jerk bounds [m/s^3] (Apollo: -4, 2).
+        v_penalty: optional curvature penalty weight on v_i^2 per knot (N,) [s^2/m^2].
+    """
+
+    s0: float
+    v0: float
+    a0: float = 0.0
+    v_cruise: float
+    v_limit: float | FloatArray = math.inf
+    dt: float = 0.1
+    horizon: float = 7.0
+    s_lower: FloatArray | None = None
+    s_upper: FloatArray | None = None
+    s_ref: FloatArray | None = None
+    jerk_bounds: tuple[float, float] = (-4.0, 2.0)
+    v_penalty: FloatArray | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of knots, horizon / dt + 1."""
+        return round(self.horizon / self.dt) + 1
+
+    @property
+    def t(self) -> FloatArray:
+        """Knot times [s], shape (N,)."""
+        return np.arange(self.n, dtype=np.float64) * self.dt
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class SpeedPlan:
+    """A solved (or failed) speed plan; arrays have shape (N,) and are NaN when not ``ok``."""
+
+    status: QPStatus
+    t: FloatArray
+    s: FloatArray
+    v: FloatArray
+    a: FloatArray
+    jerk: FloatArray
+    cost: float
+    iterations: int
+    solve_time: float
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status.ok
+
+
+class SpeedOptimizer:
+    """Keeps one OSQP workspace per horizon shape and re-solves with update + warm start.
+
+    Args:
+        exact_jerk: exact jerk cost (default) or Apollo's as-shipped cost.
+        settings: OSQP settings (:data:`SPEED_SETTINGS` by default; Apollo's are :data:`APOLLO_SPEED_SETTINGS`).
+        scale: block scale factors of (s, v, a) (unit by default; Apollo: 1, 10, 100).
+        warm_start: reuse the workspace between calls (False = set up every call, as Apollo).
+    """
+
+    def __init__(
+        self,
+        *,
+        exact_jerk: bool = True,
+        settings: OsqpSettings = SPEED_SETTINGS,
+        warm_start: bool = True,
+        scale: tuple[float, float, float] = UNIT_SCALE,
+    ) -> None:
+        self.exact_jerk = exact_jerk
+        self.settings = settings
+        self.warm_start = warm_start
+        self.scale = scale
+        self._qps: dict[tuple[int, float], PiecewiseJerkQP] = {}
+        self.last_solution: PiecewiseJerkSolution | None = None
+
+    def spec(self, problem: SpeedProblem, params: StyleParams) -> PiecewiseJerkSpec:
+        """The generic problem for ``problem`` under ``params``."""
+        n = problem.n
+        t = problem.t
+        v_limit = np.broadcast_to(np.asarray(problem.v_limit, dtype=float), (n,))
+        v_ref = np.minimum(problem.v_cruise, v_limit)
+        s_lower = np.full(n, problem.s0) if problem.s_lower is None else np.asarray(problem.s_lower, dtype=float)
+        s_upper = np.full(n, np.inf) if problem.s_upper is None else np.asarray(problem.s_upper, dtype=float)
+        s_ref = problem.s0 + problem.v0 * t if problem.s_ref is None else np.asarray(problem.s_ref, dtype=float)
+        w_dx = np.full(n, params.w_v)
+        dx_ref = v_ref
+        if problem.v_penalty is not None:
+            # w_v (v - r)^2 + p v^2 = (w_v + p) (v - w_v r / (w_v + p))^2 + const
+            pen = np.asarray(problem.v_penalty, dtype=float)
+            w_dx = params.w_v + pen
+            dx_ref = np.where(w_dx > 0, params.w_v * v_ref / np.where(w_dx > 0, w_dx, 1.0), 0.0)
+        return PiecewiseJerkSpec.build(
+            n,
+            x_init=(problem.s0, problem.v0, problem.a0),
+            x_bounds=(s_lower, s_upper),
+            dx_bounds=(0.0, v_limit),
+            ddx_bounds=(params.a_min, params.a_max),
+            jerk_bounds=problem.jerk_bounds,
+            w_x=params.w_s,
+            x_ref=s_ref,
+            w_dx=w_dx,
+            dx_ref=dx_ref,
+            w_ddx=params.w_a,
+            w_dddx=params.w_j,
+        )
+
+    @classmethod
+    def apollo(cls, *, exact_jerk: bool = False) -> SpeedOptimizer:
+        """Apollo as shipped: its OSQP settings, its 1/10/100 block scaling, a fresh workspace
+        every call and (by default) its as-shipped jerk cost."""
+        return cls(exact_jerk=exact_jerk, settings=APOLLO_SPEED_SETTINGS, warm_start=False, scale=APOLLO_SCALE)
+
+    def qp(self, n: int, dt: float) -> PiecewiseJerkQP:
+        key = (n, round(dt, 9))
+        qp = self._qps.get(key)
+        if qp is None:
+            qp = PiecewiseJerkQP(n, dt, exact_jerk=self.exact_jerk, settings=self.settings, scale=self.scale)
+            self._qps[key] = qp
+        return qp
+
+    def plan(self, problem: SpeedProblem, params: StyleParams, *, shift: int = 0) -> SpeedPlan:
+        """Solve ``problem`` with the style ``params``; ``shift`` as in :meth:`PiecewiseJerkQP.solve`."""
+        if problem.dt <= 0 or problem.horizon <= 0:
+            raise PlanningError(f"dt and horizon must be > 0; got dt={problem.dt}, horizon={problem.horizon}.")
+        spec = self.spec(problem, params)
+        sol = self.qp(problem.n, problem.dt).solve(spec, warm_start=self.warm_start, shift=shift)
+        self.last_solution = sol
+        return SpeedPlan(
+            status=sol.status,
+            t=problem.t,
+            s=sol.x,
+            v=sol.dx,
+            a=sol.ddx,
+            jerk=sol.jerk,
+            cost=sol.cost,
+            iterations=sol.iterations,
+            solve_time=sol.solve_time,
+            message=sol.message,
+        )
+
+
+def plan_speed(problem: SpeedProblem, params: StyleParams, *, exact_jerk: bool = True) -> SpeedPlan:
+    """One-shot convenience: a fresh :class:`SpeedOptimizer` solving ``problem``."""
+    return SpeedOptimizer(exact_jerk=exact_jerk).plan(problem, params)

@@ -1,0 +1,78 @@
+"""Vehicle geometry and limits shared by the planners and the simulator.
+
+Defaults are Apollo's Lincoln MKZ (``vehicle_param.pb.txt``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from lcpersona.errors import ParameterError
+
+__all__ = ["DEFAULT_VEHICLE", "VehicleParams"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleParams:
+    """Geometry and actuator limits of the ego vehicle.
+
+    Attributes:
+        wheel_base: distance between the axles [m].
+        length: overall length [m].
+        width: overall width [m].
+        steer_ratio: steering-wheel angle / road-wheel angle [-].
+        max_steer_wheel_angle: steering-wheel angle limit [rad].
+        max_steer_wheel_rate: steering-wheel rate limit [rad/s].
+        max_acceleration: longitudinal acceleration limit [m/s^2].
+        max_deceleration: longitudinal deceleration limit, a negative number [m/s^2].
+    """
+
+    wheel_base: float = 2.8448
+    length: float = 4.933
+    width: float = 2.11
+    steer_ratio: float = 16.0
+    max_steer_wheel_angle: float = 8.203
+    max_steer_wheel_rate: float = 8.552
+    max_acceleration: float = 4.0
+    max_deceleration: float = -6.0
+
+    def __post_init__(self) -> None:
+        for name in ("wheel_base", "length", "width", "steer_ratio", "max_steer_wheel_angle",
+                     "max_steer_wheel_rate", "max_acceleration"):  # fmt: skip
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ParameterError(
+                    f"The {name!r} parameter of VehicleParams must be a float in the range (0, inf). "
+                    f"Got {value!r} instead."
+                )
+        if not (math.isfinite(self.max_deceleration) and self.max_deceleration < 0):
+            raise ParameterError(
+                "The 'max_deceleration' parameter of VehicleParams must be a float in the range (-inf, 0). "
+                f"Got {self.max_deceleration!r} instead."
+            )
+
+    @property
+    def max_steer_angle(self) -> float:
+        """Road-wheel angle limit [rad]."""
+        return self.max_steer_wheel_angle / self.steer_ratio
+
+    @property
+    def max_steer_rate(self) -> float:
+        """Road-wheel angle rate limit [rad/s]."""
+        return self.max_steer_wheel_rate / self.steer_ratio
+
+    @property
+    def kappa_max(self) -> float:
+        """Largest path curvature the steering allows, tan(delta_max) / L [1/m]."""
+        return math.tan(self.max_steer_angle) / self.wheel_base
+
+    def dkappa_max(self, speed: float) -> float:
+        """Largest curvature rate along the path at ``speed``: (delta_rate_max) / (L * v) [1/m^2].
+
+        ``speed`` is clamped below at 1 m/s, as Apollo does, so the bound stays finite.
+        """
+        return self.max_steer_rate / (self.wheel_base * max(speed, 1.0))
+
+
+DEFAULT_VEHICLE = VehicleParams()

@@ -1,0 +1,76 @@
+"""The CLI: exit codes, one-line errors, the numbers it prints."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from lcpersona.cli import app
+from lcpersona.params import PAPER_TABLE
+
+runner = CliRunner()
+
+
+def test_presets_prints_the_paper_table() -> None:
+    res = runner.invoke(app, ["presets"])
+    assert res.exit_code == 0
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 10
+    assert lines[1].split() == [
+        "aggressive",
+        "L1",
+        "0.6",
+        "30",
+        "0.3",
+        "0.2",
+        "-3",
+        "3",
+        "3",
+        "5",
+        "200",
+        "5000",
+        "0.5",
+        "3",
+    ]
+
+
+def test_presets_json_round_trips() -> None:
+    res = runner.invoke(app, ["presets", "--json"])
+    assert res.exit_code == 0
+    data = json.loads(res.output)
+    assert len(data["rows"]) == 9
+    assert data["rows"][8]["params"]["w_dddl"] == PAPER_TABLE[("conservative", "L3")].w_dddl
+
+
+def test_plan_json_orders_the_styles() -> None:
+    reach = {}
+    for style in ("aggressive", "normal", "conservative"):
+        res = runner.invoke(app, ["plan", "--style", style, "--level", "L2", "--json"])
+        assert res.exit_code == 0, res.output
+        out = json.loads(res.output)
+        assert out["speed_status"] == "solved" and out["path_status"] == "solved"
+        assert out["a_min"] >= PAPER_TABLE[(style, "L2")].a_min - 1e-4
+        reach[style] = out["station_within_0.1m"]
+    assert reach["aggressive"] < reach["normal"] < reach["conservative"]
+
+
+def test_bad_style_is_one_line_and_exit_2() -> None:
+    res = runner.invoke(app, ["plan", "--style", "sporty"])
+    assert res.exit_code == 2
+    assert res.output.strip() == "Error: Unknown style 'sporty'; allowed: aggressive, normal, conservative."
+
+
+def test_bad_table_file_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    bad = tmp_path / "t.csv"
+    bad.write_text("style,level\n")
+    res = runner.invoke(app, ["presets", "--table", str(bad)])
+    assert res.exit_code == 2
+    assert res.output.count("\n") == 1 and "missing column(s) w_s" in res.output
+
+
+def test_out_of_range_option_is_rejected() -> None:
+    res = runner.invoke(app, ["plan", "--speed", "100"])
+    assert res.exit_code == 2
+    assert "Invalid value for '--speed'" in res.output

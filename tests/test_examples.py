@@ -1,0 +1,42 @@
+"""The scripts in examples/ run as a user would run them and print the right numbers."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(script: str, *args: str) -> str:
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / script), *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    return res.stdout
+
+
+def test_plan_lane_change_example() -> None:
+    out = run("plan_lane_change.py", "aggressive", "L1").splitlines()
+    assert out[0] == "style=aggressive level=L1 status=solved"
+    fields = dict(kv.split("=") for kv in out[1].split())
+    assert 1.0 < float(fields["reach_s"]) < 4.0
+    assert float(fields["max_ay"]) > 0.5
+
+
+def test_compare_styles_example_orders_the_styles() -> None:
+    rows = [line.split(",") for line in run("compare_styles.py").strip().splitlines()]
+    assert len(rows) == 9
+    mean_t = {}
+    mean_ay = {}
+    for style in ("aggressive", "normal", "conservative"):
+        mine = [r for r in rows if r[0] == style]
+        mean_t[style] = sum(float(r[2]) for r in mine) / 3
+        mean_ay[style] = sum(float(r[3]) for r in mine) / 3
+    assert mean_t["aggressive"] < mean_t["normal"] < mean_t["conservative"]
+    assert mean_ay["aggressive"] > mean_ay["normal"] > mean_ay["conservative"]
