@@ -1,0 +1,159 @@
+"""Lane-change events, per-event KPIs, run validity.
+
+Event convention (ours; no standard exists): an event is a crossing of a lane boundary by the
+ego's reference point. It starts at the last instant before the crossing where the ego is within
+eps = 0.1 m of the origin-lane centre and ends at the first instant after it where it is within
+eps of the target-lane centre. E_q = integral of q(t)^2 over [t_start, t_end] (trapezoid rule).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from lcpersona.sim.simulation import SimResult
+
+__all__ = ["EPS", "KPI_NAMES", "LaneChangeEvent", "RunReport", "evaluate", "lane_change_events"]
+
+EPS = 0.1  # [m]
+#: Per-event KPIs, in the order of the paper's clustering features.
+KPI_NAMES: tuple[str, ...] = (
+    "T_lc",
+    "max_abs_ax",
+    "E_ax",
+    "max_abs_ay",
+    "E_ay",
+    "max_abs_dsw",
+    "E_dsw",
+    "max_abs_r",
+    "E_r",
+)
+SIGNALS = {"ax": "a_x", "ay": "a_y", "dsw": "delta_sw", "r": "r"}
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LaneChangeEvent:
+    """One lane change: times [s], lanes, and the KPIs (units: s, m/s^2, m^2/s^3, rad, rad^2 s,
+    rad/s, rad^2/s)."""
+
+    t_start: float
+    t_end: float
+    from_lane: int
+    to_lane: int
+    T_lc: float
+    max_abs_ax: float
+    E_ax: float
+    max_abs_ay: float
+    E_ay: float
+    max_abs_dsw: float
+    E_dsw: float
+    max_abs_r: float
+    E_r: float
+
+    def as_dict(self) -> dict[str, float | int]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """Events of a run, their means, and whether the run is a valid sample (with a reason)."""
+
+    events: tuple[LaneChangeEvent, ...]
+    valid: bool
+    invalid_reason: str
+    summary: dict[str, float]
+    tracking: dict[str, float]
+
+
+def _integral(t: FloatArray, q: FloatArray) -> float:
+    return float(np.sum(0.5 * (q[1:] ** 2 + q[:-1] ** 2) * np.diff(t)))
+
+
+def lane_change_events(result: SimResult, eps: float = EPS) -> tuple[list[LaneChangeEvent], int]:
+    """The completed events and the number of incomplete ones (a crossing without a start or end)."""
+    tr = result.trace
+    t = tr["t"].to_numpy()
+    l = tr["l"].to_numpy()
+    w = result.scenario.road.lane_width
+    lane_pos = np.floor(l / w + 0.5).astype(int)
+    crossings = np.flatnonzero(np.diff(lane_pos) != 0)
+    events: list[LaneChangeEvent] = []
+    incomplete = 0
+    prev_end = 0
+    for n, c in enumerate(crossings):
+        a, b = int(lane_pos[c]), int(lane_pos[c + 1])
+        near_a = np.flatnonzero(np.abs(l[prev_end : c + 1] - a * w) < eps)
+        nxt = int(crossings[n + 1]) + 1 if n + 1 < len(crossings) else len(l)
+        near_b = np.flatnonzero(np.abs(l[c + 1 : nxt] - b * w) < eps)
+        if near_a.size == 0 or near_b.size == 0:
+            incomplete += 1
+            continue
+        i0 = prev_end + int(near_a[-1])
+        i1 = int(c) + 1 + int(near_b[0])
+        prev_end = i1
+        sl = slice(i0, i1 + 1)
+        kp: dict[str, float] = {"T_lc": float(t[i1] - t[i0])}
+        for short, col in SIGNALS.items():
+            q = tr[col].to_numpy()[sl]
+            kp[f"max_abs_{short}"] = float(np.max(np.abs(q)))
+            kp[f"E_{short}"] = _integral(t[sl], q)
+        events.append(LaneChangeEvent(t_start=float(t[i0]), t_end=float(t[i1]), from_lane=a, to_lane=b, **kp))
+    return events, incomplete
+
+
+def _collision(result: SimResult) -> str:
+    tr = result.trace
+    veh = result.vehicle
+    # body centre of the ego (rear axle + L/2 along the heading)
+    cx = tr["x"].to_numpy() + veh.wheel_base / 2 * np.cos(tr["heading"].to_numpy())
+    cy = tr["y"].to_numpy() + veh.wheel_base / 2 * np.sin(tr["heading"].to_numpy())
+    for name, (length, width) in result.traffic_sizes.items():
+        dx = np.abs(tr[f"X_{name}"].to_numpy() - cx)
+        dy = np.abs(tr[f"Y_{name}"].to_numpy() - cy)
+        hit = np.flatnonzero((dx < (veh.length + length) / 2) & (dy < (veh.width + width) / 2))
+        if hit.size:
+            return f"collision with {name} at t = {tr['t'].iloc[hit[0]]:.2f} s"
+    return ""
+
+
+def evaluate(result: SimResult, *, min_lane_changes: int = 1, eps: float = EPS) -> RunReport:
+    """Events, KPI means and validity. Reasons, checked in this order: collision, road-boundary
+    violation, planning failure, no lane change, incomplete lane change, speed-tracking failure,
+    repeated corrections."""
+    tr = result.trace
+    events, incomplete = lane_change_events(result, eps)
+    reason = _collision(result)
+    lo, hi = result.scenario.road.edges
+    l = tr["l"].to_numpy()
+    half = result.vehicle.width / 2
+    if not reason:
+        out = np.flatnonzero((l - half < lo) | (l + half > hi))
+        if out.size:
+            reason = f"road-boundary violation at t = {tr['t'].iloc[out[0]]:.2f} s"
+    if not reason and result.plan_failures:
+        reason = f"planning failure ({result.plan_failures} of {result.plan_cycles} cycles)"
+    if not reason and len(events) + incomplete < min_lane_changes:
+        reason = "no lane change"
+    if not reason and incomplete:
+        reason = f"incomplete lane change ({incomplete} of {len(events) + incomplete})"
+    v = tr["v"].to_numpy()
+    v_err = np.abs(tr["v_ref"].to_numpy() - v)
+    cruise = result.scenario.ego.cruise
+    if not reason and (v_err.max() > 1.0 or v[-1] < 0.9 * cruise):
+        reason = f"speed-tracking failure (max |v_ref - v| = {v_err.max():.2f} m/s, final v = {v[-1]:.1f} m/s)"
+    if not reason and result.aborts:
+        reason = f"repeated corrections ({result.aborts} aborted lane change(s))"
+    summary: dict[str, float] = {"n_lane_changes": float(len(events))}
+    for k in KPI_NAMES:
+        vals = [getattr(e, k) for e in events]
+        summary[f"{k}_mean"] = float(np.mean(vals)) if vals else float("nan")
+    summary["max_abs_ay"] = float(max((e.max_abs_ay for e in events), default=float("nan")))
+    tracking = {
+        "max_lateral_error": float(np.max(np.abs(tr["l_ref"].to_numpy() - l))),
+        "rms_lateral_error": float(np.sqrt(np.mean((tr["l_ref"].to_numpy() - l) ** 2))),
+        "max_speed_error": float(v_err.max()),
+    }
+    return RunReport(tuple(events), not reason, reason, summary, tracking)

@@ -1,0 +1,235 @@
+"""Scenario files (YAML, TOML or JSON) and the default three-vehicle scenario.
+
+Layout (units in brackets)::
+
+    name: str
+    road: {lanes: int, lane_width: [m], length: [m]}
+    speed_limit_kmh: [km/h]
+    duration: [s]
+    ttc: [s]                      # spacing unit d = (v_ego - v_vehicle) * ttc
+    ego: {lane: int, s: [m], speed_kmh: [km/h], cruise_kmh: [km/h]}
+    traffic: [{name: str, lane: int, speed_kmh: [km/h], s: [m] | spacing: [d]}]
+    decider: {trigger_ttc: [s], freeze_after_change: [s], freeze_after_abort: [s],
+              finish_tolerance: [m]}   # optional
+
+A traffic vehicle is placed at ``s`` (its centre, relative to the ego's start) or at
+``spacing`` x d ahead of the ego.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from lcpersona.errors import ScenarioError
+from lcpersona.sim.road import Road
+
+__all__ = ["DEFAULT_SCENARIO", "DeciderConfig", "EgoSpec", "Scenario", "TrafficSpec", "load_scenario"]
+
+KMH = 1 / 3.6
+
+
+@dataclass(frozen=True, kw_only=True)
+class DeciderConfig:
+    """Lane-change decider settings.
+
+    Attributes:
+        trigger_ttc: change lanes when the car ahead is slower and the time to reach it is below this [s].
+        freeze_after_change: no new change for this long after a finished one [s] (Apollo: 3).
+        freeze_after_abort: no new change for this long after a failed one [s] (Apollo: 1).
+        finish_tolerance: a change is finished when the car is this close to the target-lane centre [m].
+    """
+
+    trigger_ttc: float = 8.0
+    freeze_after_change: float = 3.0
+    freeze_after_abort: float = 1.0
+    finish_tolerance: float = 0.3
+
+
+@dataclass(frozen=True, kw_only=True)
+class EgoSpec:
+    lane: int
+    s: float
+    speed: float  # [m/s]
+    cruise: float  # [m/s]
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrafficSpec:
+    name: str
+    lane: int
+    s: float  # [m] centre, relative to the ego's start
+    speed: float  # [m/s]
+    length: float = 4.8
+    width: float = 1.9
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A validated scenario (SI units)."""
+
+    name: str
+    road: Road
+    speed_limit: float  # [m/s]
+    duration: float  # [s]
+    ego: EgoSpec
+    traffic: tuple[TrafficSpec, ...]
+    decider: DeciderConfig = field(default_factory=DeciderConfig)
+    source: str = "<memory>"
+
+    @classmethod
+    def from_mapping(cls, data: Any, *, source: str = "<memory>") -> Scenario:
+        return _parse(data, source)
+
+
+def _err(source: str, field_name: str, what: str, got: Any) -> ScenarioError:
+    return ScenarioError(f"{source}: '{field_name}' must be {what}. Got {got!r} instead.")
+
+
+def _num(
+    data: dict[str, Any], key: str, where: str, source: str, *, lo: float, hi: float, default: float | None = None
+) -> float:
+    name = f"{where}.{key}" if where else key
+    if key not in data:
+        if default is None:
+            raise ScenarioError(f"{source}: missing field '{name}'.")
+        return default
+    v = data[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not (lo <= v <= hi):
+        raise _err(source, name, f"a number in [{lo:g}, {hi:g}]", v)
+    return float(v)
+
+
+def _int(
+    data: dict[str, Any], key: str, where: str, source: str, *, lo: int, hi: int, default: int | None = None
+) -> int:
+    name = f"{where}.{key}" if where else key
+    if key not in data:
+        if default is None:
+            raise ScenarioError(f"{source}: missing field '{name}'.")
+        return default
+    v = data[key]
+    if isinstance(v, bool) or not isinstance(v, int) or not (lo <= v <= hi):
+        raise _err(source, name, f"an integer in [{lo}, {hi}]", v)
+    return v
+
+
+def _keys(data: Any, allowed: set[str], where: str, source: str) -> dict[str, Any]:
+    if not isinstance(data, dict):
+        raise ScenarioError(
+            f"{source}: '{where or 'the scenario'}' must be a mapping. Got {type(data).__name__} instead."
+        )
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        pre = f"{where}." if where else ""
+        raise ScenarioError(f"{source}: unknown field '{pre}{unknown[0]}'; allowed: {', '.join(sorted(allowed))}.")
+    return data
+
+
+def _parse(raw: Any, source: str) -> Scenario:
+    top = _keys(raw, {"name", "road", "speed_limit_kmh", "duration", "ttc", "ego", "traffic", "decider"}, "", source)
+    road_d = _keys(top.get("road", {}), {"lanes", "lane_width", "length"}, "road", source)
+    road = Road(
+        n_lanes=_int(road_d, "lanes", "road", source, lo=1, hi=8, default=2),
+        lane_width=_num(road_d, "lane_width", "road", source, lo=2.5, hi=6.0, default=3.75),
+        length=_num(road_d, "length", "road", source, lo=100.0, hi=1e6, default=2500.0),
+    )
+    ego_d = _keys(top.get("ego"), {"lane", "s", "speed_kmh", "cruise_kmh"}, "ego", source)
+    ego_speed = _num(ego_d, "speed_kmh", "ego", source, lo=10.0, hi=250.0) * KMH
+    ego = EgoSpec(
+        lane=_int(ego_d, "lane", "ego", source, lo=0, hi=road.n_lanes - 1, default=0),
+        s=_num(ego_d, "s", "ego", source, lo=0.0, hi=road.length, default=0.0),
+        speed=ego_speed,
+        cruise=_num(ego_d, "cruise_kmh", "ego", source, lo=10.0, hi=250.0, default=ego_speed / KMH) * KMH,
+    )
+    ttc = _num(top, "ttc", "", source, lo=0.5, hi=60.0, default=5.5)
+    traffic_raw = top.get("traffic", [])
+    if not isinstance(traffic_raw, list):
+        raise _err(source, "traffic", "a list of vehicles", traffic_raw)
+    traffic: list[TrafficSpec] = []
+    for i, item in enumerate(traffic_raw):
+        where = f"traffic[{i}]"
+        t = _keys(item, {"name", "lane", "s", "spacing", "speed_kmh", "length", "width"}, where, source)
+        speed = _num(t, "speed_kmh", where, source, lo=0.0, hi=250.0) * KMH
+        if ("s" in t) == ("spacing" in t):
+            raise ScenarioError(f"{source}: '{where}' needs exactly one of 's' [m] or 'spacing' [d].")
+        if "s" in t:
+            s = _num(t, "s", where, source, lo=-1e5, hi=1e5)
+        else:
+            k = _num(t, "spacing", where, source, lo=-100.0, hi=100.0)
+            s = ego.s + k * (ego.speed - speed) * ttc
+        name = str(t.get("name", f"V{i + 1}"))
+        if any(v.name == name for v in traffic):
+            raise ScenarioError(f"{source}: '{where}.name' {name!r} is used twice.")
+        traffic.append(
+            TrafficSpec(
+                name=name,
+                lane=_int(t, "lane", where, source, lo=0, hi=road.n_lanes - 1),
+                s=s,
+                speed=speed,
+                length=_num(t, "length", where, source, lo=1.0, hi=30.0, default=4.8),
+                width=_num(t, "width", where, source, lo=0.5, hi=3.5, default=1.9),
+            )
+        )
+    dec_d = _keys(
+        top.get("decider", {}),
+        {"trigger_ttc", "freeze_after_change", "freeze_after_abort", "finish_tolerance"},
+        "decider",
+        source,
+    )
+    decider = DeciderConfig(
+        trigger_ttc=_num(dec_d, "trigger_ttc", "decider", source, lo=0.5, hi=60.0, default=8.0),
+        freeze_after_change=_num(dec_d, "freeze_after_change", "decider", source, lo=0.0, hi=60.0, default=3.0),
+        freeze_after_abort=_num(dec_d, "freeze_after_abort", "decider", source, lo=0.0, hi=60.0, default=1.0),
+        finish_tolerance=_num(dec_d, "finish_tolerance", "decider", source, lo=0.01, hi=2.0, default=0.3),
+    )
+    return Scenario(
+        name=str(top.get("name", Path(source).stem)),
+        road=road,
+        speed_limit=_num(top, "speed_limit_kmh", "", source, lo=10.0, hi=300.0, default=130.0) * KMH,
+        duration=_num(top, "duration", "", source, lo=1.0, hi=3600.0, default=30.0),
+        ego=ego,
+        traffic=tuple(traffic),
+        decider=decider,
+        source=source,
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a scenario from a .yaml/.yml, .toml or .json file."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"{p}: cannot read scenario ({exc.strerror}).") from None
+    try:
+        if suffix in (".yaml", ".yml"):
+            data = yaml.safe_load(text)
+        elif suffix == ".toml":
+            data = tomllib.loads(text)
+        elif suffix == ".json":
+            data = json.loads(text)
+        else:
+            raise ScenarioError(
+                f"{p}: unsupported scenario format {suffix or '(none)'!r}; allowed: .yaml, .yml, .toml, .json."
+            )
+    except (yaml.YAMLError, tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+        first = str(exc).strip().splitlines()[0]
+        raise ScenarioError(f"{p}: not a valid {suffix[1:].upper()} file ({first}).") from None
+    return _parse(data, str(p))
+
+
+def _default() -> Scenario:
+    ref = resources.files("lcpersona") / "data" / "scenarios" / "three_vehicle.yaml"
+    return _parse(yaml.safe_load(ref.read_text(encoding="utf-8")), "three_vehicle.yaml")
+
+
+DEFAULT_SCENARIO = _default()
