@@ -109,6 +109,74 @@ def demo() -> None:
         res = plan_lane_change(PAPER_TABLE[(st, Level.L2)], style=st, level=Level.L2)
         typer.echo(_format_plan(res))
         typer.echo("")
+    typer.echo("Closed loop on the three-vehicle scenario (lcpersona drive):")
+    drive(style="aggressive", level="L1", table=None, params=None, scenario=None, out="demo-out", as_json=False)
+
+
+@command
+def drive(
+    style: Annotated[str, typer.Option(help="aggressive, normal or conservative.")] = "normal",
+    level: Annotated[str, typer.Option(help="L1, L2 or L3.")] = "L2",
+    table: Annotated[str | None, typer.Option(help="Style table file (.json/.csv); default: the paper's.")] = None,
+    params: Annotated[str | None, typer.Option(help="One parameter set (.json with the 12 parameters).")] = None,
+    scenario: Annotated[
+        str | None, typer.Option(help="Scenario file (.yaml/.toml/.json); default: three-vehicle.")
+    ] = None,
+    out: Annotated[str | None, typer.Option(help="Write the trace (trace.csv) and summary.json here.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Drive the scenario with one parameter set and report the lane-change KPIs."""
+    from pathlib import Path
+
+    from lcpersona.params import PAPER_TABLE, Level, Style, StyleParams, StyleTable
+    from lcpersona.sim.kpi import evaluate
+    from lcpersona.sim.scenario import DEFAULT_SCENARIO, load_scenario
+    from lcpersona.sim.simulation import simulate
+
+    st, lv = Style.parse(style), Level.parse(level)
+    p = StyleParams.load(params) if params else (StyleTable.load(table) if table else PAPER_TABLE)[st, lv]
+    sc = load_scenario(scenario) if scenario else DEFAULT_SCENARIO
+    result = simulate(p, sc)
+    rep = evaluate(result)
+    summary = {k: (None if v != v else round(v, 4)) for k, v in rep.summary.items()}
+    data = {
+        "style": st.value,
+        "level": lv.value,
+        "params": p.to_dict(),
+        "scenario": sc.name,
+        "valid": rep.valid,
+        "invalid_reason": rep.invalid_reason or None,
+        "lane_changes": [
+            {k: (round(v, 4) if isinstance(v, float) else v) for k, v in e.as_dict().items()} for e in rep.events
+        ],
+        "summary": summary,
+        "tracking": {k: round(v, 5) for k, v in rep.tracking.items()},
+        "wall_s": round(result.wall_time, 3),
+        "qp_s": round(result.qp_time, 3),
+    }
+    if out:
+        d = Path(out)
+        d.mkdir(parents=True, exist_ok=True)
+        result.trace.to_csv(d / "trace.csv", index=False)
+        (d / "summary.json").write_text(json.dumps(data, indent=2))
+        data["out"] = str(d)
+    if as_json:
+        typer.echo(json.dumps(data))
+        return
+    typer.echo(f"{st.value} {lv.value} on '{sc.name}': {'valid' if rep.valid else 'INVALID: ' + rep.invalid_reason}")
+    typer.echo(f"  {len(rep.events)} lane changes; run {result.wall_time:.2f} s wall ({result.qp_time:.2f} s in OSQP)")
+    for e in rep.events:
+        typer.echo(
+            f"  {e.t_start:6.2f}-{e.t_end:6.2f} s  lane {e.from_lane}->{e.to_lane}  T_lc {e.T_lc:5.2f} s  "
+            f"max|a_y| {e.max_abs_ay:5.2f} m/s2  E_ay {e.E_ay:6.3f}  max|d_sw| {e.max_abs_dsw:5.3f} rad  "
+            f"max|r| {e.max_abs_r:5.3f} rad/s"
+        )
+    typer.echo(
+        f"  mean T_lc {rep.summary['T_lc_mean']:.2f} s, max|a_y| {rep.summary['max_abs_ay']:.2f} m/s2, "
+        f"mean E_ay {rep.summary['E_ay_mean']:.3f}; max tracking error {rep.tracking['max_lateral_error'] * 100:.1f} cm"
+    )
+    if out:
+        typer.echo(f"  trace written to {out}/trace.csv")
 
 
 def main() -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from lcpersona.cli import app
@@ -74,3 +75,31 @@ def test_out_of_range_option_is_rejected() -> None:
     res = runner.invoke(app, ["plan", "--speed", "100"])
     assert res.exit_code == 2
     assert "Invalid value for '--speed'" in res.output
+
+
+def test_drive_json_reports_events_and_writes_the_trace(tmp_path: Path) -> None:
+    res = runner.invoke(app, ["drive", "--style", "aggressive", "--level", "L3", "--json", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.output)
+    assert data["valid"] is True and data["invalid_reason"] is None
+    assert len(data["lane_changes"]) >= 2
+    for ev in data["lane_changes"]:
+        assert ev["t_end"] - ev["t_start"] == pytest.approx(ev["T_lc"], abs=1e-3)
+    assert data["summary"]["T_lc_mean"] == pytest.approx(
+        sum(e["T_lc"] for e in data["lane_changes"]) / len(data["lane_changes"]), abs=1e-3
+    )
+    import pandas as pd
+
+    trace = pd.read_csv(tmp_path / "trace.csv")
+    assert {"t", "x", "y", "v", "a_y", "delta_sw", "r", "X_V1", "Y_V3"} <= set(trace.columns)
+    assert trace["t"].iloc[-1] == pytest.approx(40.0)
+
+
+def test_drive_bad_params_file_is_one_line(tmp_path: Path) -> None:
+    bad = tmp_path / "p.json"
+    bad.write_text(json.dumps({**PAPER_TABLE[("normal", "L1")].to_dict(), "dl_max": -1}))
+    res = runner.invoke(app, ["drive", "--params", str(bad)])
+    assert res.exit_code == 2
+    assert res.output.strip() == (
+        "Error: The 'dl_max' parameter of StyleParams must be a float in the range (0, inf). Got -1.0 instead."
+    )

@@ -141,7 +141,9 @@ def _parse(raw: Any, source: str) -> Scenario:
         lane_width=_num(road_d, "lane_width", "road", source, lo=2.5, hi=6.0, default=3.75),
         length=_num(road_d, "length", "road", source, lo=100.0, hi=1e6, default=2500.0),
     )
-    ego_d = _keys(top.get("ego"), {"lane", "s", "speed_kmh", "cruise_kmh"}, "ego", source)
+    if "ego" not in top:
+        raise ScenarioError(f"{source}: missing field 'ego'.")
+    ego_d = _keys(top["ego"], {"lane", "s", "speed_kmh", "cruise_kmh"}, "ego", source)
     ego_speed = _num(ego_d, "speed_kmh", "ego", source, lo=10.0, hi=250.0) * KMH
     ego = EgoSpec(
         lane=_int(ego_d, "lane", "ego", source, lo=0, hi=road.n_lanes - 1, default=0),
