@@ -122,7 +122,7 @@ def drive(
     scenario: Annotated[
         str | None, typer.Option(help="Scenario file (.yaml/.toml/.json); default: three-vehicle.")
     ] = None,
-    out: Annotated[str | None, typer.Option(help="Write the trace (trace.csv) and summary.json here.")] = None,
+    out: Annotated[str | None, typer.Option(help="Write trace.csv, summary.json and figure.png here.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Drive the scenario with one parameter set and report the lane-change KPIs."""
@@ -157,8 +157,11 @@ def drive(
     if out:
         d = Path(out)
         d.mkdir(parents=True, exist_ok=True)
+        from lcpersona.sim.plot import plot_run
+
         result.trace.to_csv(d / "trace.csv", index=False)
         (d / "summary.json").write_text(json.dumps(data, indent=2))
+        plot_run(result, rep, d / "figure.png", title=f"{st.value} {lv.value} on {sc.name}")
         data["out"] = str(d)
     if as_json:
         typer.echo(json.dumps(data))
@@ -176,7 +179,7 @@ def drive(
         f"mean E_ay {rep.summary['E_ay_mean']:.3f}; max tracking error {rep.tracking['max_lateral_error'] * 100:.1f} cm"
     )
     if out:
-        typer.echo(f"  trace written to {out}/trace.csv")
+        typer.echo(f"  trace, summary and figure written to {out}/ (trace.csv, summary.json, figure.png)")
 
 
 def main() -> None:

@@ -92,7 +92,9 @@ def test_drive_json_reports_events_and_writes_the_trace(tmp_path: Path) -> None:
 
     trace = pd.read_csv(tmp_path / "trace.csv")
     assert {"t", "x", "y", "v", "a_y", "delta_sw", "r", "X_V1", "Y_V3"} <= set(trace.columns)
-    assert trace["t"].iloc[-1] == pytest.approx(40.0)
+    assert 20.0 < trace["t"].iloc[-1] <= 40.0
+    assert (tmp_path / "figure.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert json.loads((tmp_path / "summary.json").read_text())["summary"] == data["summary"]
 
 
 def test_drive_bad_params_file_is_one_line(tmp_path: Path) -> None:

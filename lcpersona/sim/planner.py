@@ -27,6 +27,7 @@ FloatArray = npt.NDArray[np.float64]
 FOLLOW_MIN_GAP = 5.0  # [m] hard gap to the car ahead (bumper to bumper)
 FOLLOW_HEADWAY = 1.0  # [s] time gap the reference keeps behind a car ahead
 LATERAL_MARGIN = 0.3  # [m] extra lateral clearance for an ST overlap
+SPEED_GRID = 0.5  # [m/s] resolution of the speed the path weights are evaluated at
 
 
 @dataclass(frozen=True)
@@ -58,19 +59,28 @@ class Plan:
     message: str = ""
 
     def at_time(self, t: float) -> tuple[float, float, float]:
-        tau = t - self.t0
-        return (
-            float(np.interp(tau, self.t, self.s)),
-            float(np.interp(tau, self.t, self.v)),
-            float(np.interp(tau, self.t, self.a)),
-        )
+        """(s, v, a) of the speed profile at absolute time t (clamped to the horizon)."""
+        return _lerp3(self.t, self.s, self.v, self.a, t - self.t0)
 
     def at_station(self, s: float) -> tuple[float, float, float]:
-        return (
-            float(np.interp(s, self.path_s, self.path_l)),
-            float(np.interp(s, self.path_s, self.path_dl)),
-            float(np.interp(s, self.path_s, self.path_ddl)),
-        )
+        """(l, l', l'') of the path at absolute station s (clamped to the horizon)."""
+        return _lerp3(self.path_s, self.path_l, self.path_dl, self.path_ddl, s)
+
+
+def _lerp3(x: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray, q: float) -> tuple[float, float, float]:
+    """Linear interpolation of three series sharing the abscissa ``x`` (one search for all three)."""
+    n = len(x)
+    if n == 1 or q <= x[0]:
+        return float(a[0]), float(b[0]), float(c[0])
+    if q >= x[-1]:
+        return float(a[-1]), float(b[-1]), float(c[-1])
+    i = int(np.searchsorted(x, q)) - 1
+    w = (q - x[i]) / (x[i + 1] - x[i])
+    return (
+        float(a[i] + w * (a[i + 1] - a[i])),
+        float(b[i] + w * (b[i + 1] - b[i])),
+        float(c[i] + w * (c[i + 1] - c[i])),
+    )
 
 
 class Planner:
@@ -111,10 +121,13 @@ class Planner:
             lo_lane - center, hi_lane - center, car_width=self.vehicle.width, l_adc=l_rel, delta_adc=params.delta_adc
         )
         shift = round(max(start.v, 0.0) * period / 0.5) if self._last_lane == lane else 0
+        # The speed that scales the lateral weights, on a 0.5 m/s grid: the weights (and so OSQP's
+        # KKT factorisation) change only when the speed moves to another grid value.
+        weight_speed = max(round(start.v / SPEED_GRID) * SPEED_GRID, 1.0)
         self._last_lane = lane
         path = self.path_opt.plan(
             PathProblem(
-                l0=l_rel, dl0=start.dl, ddl0=start.ddl, speed=max(start.v, 1.0), length=self.path_length,
+                l0=l_rel, dl0=start.dl, ddl0=start.ddl, speed=weight_speed, length=self.path_length,
                 l_lower=lo, l_upper=hi, vehicle=self.vehicle, weight_scaling=self.weight_scaling,
             ),
             params,

@@ -37,6 +37,9 @@ class SimConfig:
         vehicle: the ego vehicle.
         gains: controller gains.
         weight_scaling: how the path QP's weights depend on speed.
+        stop_when_done: end the run before ``scenario.duration`` once every other vehicle is more
+            than ``done_gap`` behind the ego and the ego has kept its lane centre (within 0.1 m)
+            for ``done_hold`` seconds with no change pending.
     """
 
     control_dt: float = 0.01
@@ -44,6 +47,9 @@ class SimConfig:
     vehicle: VehicleParams = DEFAULT_VEHICLE
     gains: ControllerGains = field(default_factory=ControllerGains)
     weight_scaling: LateralWeightScaling = LateralWeightScaling.SPEED
+    stop_when_done: bool = True
+    done_gap: float = 30.0  # [m]
+    done_hold: float = 1.0  # [s]
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,6 +110,8 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
     other_xy = np.zeros((steps + 1, 2 * len(traffic)))
     plan: Plan | None = None
     lane = target = scenario.ego.lane
+    settled_since: float | None = None
+    last = steps
 
     class _View:
         def snapshots(self) -> list[VehicleSnapshot]:
@@ -123,6 +131,12 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
             new = planner.plan(t, start, target, params, others, cfg.plan_period)
             if new.ok:
                 plan = new
+            if cfg.stop_when_done:
+                settled = not decision.changing and abs(l - road.lane_center(lane)) < 0.1
+                settled_since = (settled_since if settled_since is not None else t) if settled else None
+                passed = all(o.s + o.length / 2 < s - cfg.done_gap for o in others)
+                if passed and settled_since is not None and t - settled_since >= cfg.done_hold:
+                    last = k
         if plan is None:
             raise SimulationError(f"no plan at t = {t:.2f} s: the first planning cycle failed")
         s_ref, v_ref, a_ref = plan.at_time(t)
@@ -136,12 +150,13 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
         for j, v in enumerate(traffic):
             snap = v.snapshot()
             other_xy[k, 2 * j : 2 * j + 2] = road.reference.to_xy(snap.s, snap.l)
-        if k == steps:
+        if k == last:
             break
         state = model.step(state, accel, delta, cfg.control_dt)
         for v in traffic:
             v.step(cfg.control_dt, view)
 
+    rec, other_xy = rec[: last + 1], other_xy[: last + 1]
     trace = pd.DataFrame(rec, columns=names)
     trace["lane"] = trace["lane"].astype(int)
     trace["target_lane"] = trace["target_lane"].astype(int)
@@ -154,7 +169,7 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
         params=params,
         vehicle=veh,
         plan_failures=planner.failures,
-        plan_cycles=steps // plan_every + 1,
+        plan_cycles=last // plan_every + 1,
         aborts=decider.aborts,
         qp_time=planner.speed_time + planner.path_time,
         wall_time=time.perf_counter() - t_wall,

@@ -56,11 +56,12 @@ def test_lane_change_path_respects_every_bound() -> None:
     assert plan.status is QPStatus.SOLVED
     kappa = DEFAULT_VEHICLE.kappa_max
     dkappa = DEFAULT_VEHICLE.dkappa_max(V)
-    assert plan.l[0] == pytest.approx(3.75, abs=1e-6)
+    # the path QP runs unpolished ADMM at eps 1e-4: rows hold to 1e-5 in these units
+    assert plan.l[0] == pytest.approx(3.75, abs=1e-5)
     assert np.all(plan.l <= 3.75 + NORMAL.delta_adc + 1e-5) and np.all(plan.l >= -0.82 - 1e-5)
-    assert np.all(np.abs(plan.dl) <= NORMAL.dl_max + 1e-6)
-    assert np.all(np.abs(plan.ddl) <= kappa + 1e-6)
-    assert np.all(np.abs(plan.dddl) <= dkappa + 1e-6)
+    assert np.all(np.abs(plan.dl) <= NORMAL.dl_max + 1e-5)
+    assert np.all(np.abs(plan.ddl) <= kappa + 1e-5)
+    assert np.all(np.abs(plan.dddl) <= dkappa + 1e-5)
     # it changes lane: the end is at the target centre, with an overshoot of less than 20 cm
     assert abs(plan.l[-1]) < 0.05
     assert -0.2 < plan.l.min() < 0.0

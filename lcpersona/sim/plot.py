@@ -1,0 +1,54 @@
+"""The run figure: the road with every vehicle's path, and v, a_y, delta_sw, r over time with the
+lane-change windows shaded."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lcpersona.sim.kpi import RunReport
+from lcpersona.sim.simulation import SimResult
+
+__all__ = ["plot_run"]
+
+
+def plot_run(result: SimResult, report: RunReport, path: str | Path, *, title: str = "") -> Path:
+    """Write the figure as PNG to ``path`` and return it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tr = result.trace.iloc[::5]  # 20 Hz is plenty for a figure
+    road = result.scenario.road
+    fig, axes = plt.subplots(5, 1, figsize=(11, 12), gridspec_kw={"height_ratios": [1.4, 1, 1, 1, 1]})
+    ax = axes[0]
+    x_max = float(tr["x"].max()) + 20
+    for k in range(road.n_lanes + 1):
+        y = -road.lane_width / 2 + k * road.lane_width
+        style = "-" if k in (0, road.n_lanes) else "--"
+        ax.plot([0, x_max], [y, y], style, color="0.5", lw=1)
+    ax.plot(tr["x"], tr["y"], color="tab:red", lw=2, label="ego")
+    for name in result.traffic_sizes:
+        ax.plot(tr[f"X_{name}"], tr[f"Y_{name}"], lw=1.5, label=name)
+    ax.set_xlim(0, x_max)
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="upper right", ncol=4, fontsize=8)
+    ax.set_title(title or "lcpersona drive")
+    for ax, col, label in zip(
+        axes[1:],
+        ("v", "a_y", "delta_sw", "r"),
+        ("v [m/s]", "a_y [m/s²]", "δ_sw [rad]", "r [rad/s]"),
+        strict=True,
+    ):
+        ax.plot(tr["t"], tr[col], color="tab:blue", lw=1.2)
+        for e in report.events:
+            ax.axvspan(e.t_start, e.t_end, color="tab:orange", alpha=0.2)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
