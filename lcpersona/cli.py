@@ -117,7 +117,9 @@ def demo() -> None:
 def drive(
     style: Annotated[str, typer.Option(help="aggressive, normal or conservative.")] = "normal",
     level: Annotated[str, typer.Option(help="L1, L2 or L3.")] = "L2",
-    table: Annotated[str | None, typer.Option(help="Style table file (.json/.csv); default: the paper's.")] = None,
+    table: Annotated[
+        str | None, typer.Option(help="paper (default), derived, or a style table file (.json/.csv).")
+    ] = None,
     params: Annotated[str | None, typer.Option(help="One parameter set (.json with the 12 parameters).")] = None,
     scenario: Annotated[
         str | None, typer.Option(help="Scenario file (.yaml/.toml/.json); default: three-vehicle.")
@@ -180,6 +182,82 @@ def drive(
     )
     if out:
         typer.echo(f"  trace, summary and figure written to {out}/ (trace.csv, summary.json, figure.png)")
+
+
+@command
+def sweep(
+    out: Annotated[str, typer.Option(help="Output folder (samples.sqlite, tables, summary, figures).")] = "sweep-out",
+    n: Annotated[int, typer.Option(min=1, help="Samples of the space-filling design (the paper: 465).")] = 465,
+    seed: Annotated[int, typer.Option(min=0, help="Design seed.")] = 0,
+    design: Annotated[str, typer.Option(help="space-filling, factorial, one-at-a-time or file.")] = "space-filling",
+    design_file: Annotated[str | None, typer.Option(help="A .csv/.json design (with --design file).")] = None,
+    values: Annotated[int, typer.Option(min=1, help="Equally spaced values per parameter.")] = 5,
+    factors: Annotated[str, typer.Option(help="Comma-separated parameters of a factorial design.")] = "w_l,w_dl",
+    workers: Annotated[int | None, typer.Option(min=1, help="Worker processes (default: all cores).")] = None,
+    scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786.")] = None,
+    dask_local: Annotated[bool, typer.Option("--dask-local", help="Run on a local Dask cluster.")] = False,
+    resume: Annotated[bool, typer.Option("--resume", help="Finish a sweep this folder holds part of.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Sweep the 12 parameters, cluster the behaviours into styles and rank their intensity."""
+    import sys
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from lcpersona.dataset.analysis import analyse
+    from lcpersona.dataset.design import ParameterGrid, full_factorial, one_at_a_time, read_design, space_filling
+    from lcpersona.dataset.report import write_outputs
+    from lcpersona.dataset.runner import run_design
+    from lcpersona.dataset.store import SampleStore
+    from lcpersona.errors import DatasetError
+
+    grid = ParameterGrid(values)
+    kinds = {"space-filling", "factorial", "one-at-a-time", "file"}
+    if design not in kinds:
+        raise DatasetError(f"Unknown design {design!r}; allowed: {', '.join(sorted(kinds))}.")
+    if design == "file":
+        if not design_file:
+            raise DatasetError("--design file needs --design-file PATH (.csv or .json).")
+        d = read_design(design_file)
+    elif design == "factorial":
+        d = full_factorial([f.strip() for f in factors.split(",") if f.strip()], grid=grid)
+    elif design == "one-at-a-time":
+        d = one_at_a_time(grid=grid)
+    else:
+        d = space_filling(n, seed=seed, grid=grid)
+    bar = tqdm(total=len(d), unit="sample", desc="sweep", file=sys.stderr, disable=None)
+
+    def progress(done: int, total: int) -> None:
+        bar.n = done
+        bar.refresh()
+
+    try:
+        stats = run_design(
+            d, out, workers=workers, executor="dask" if (scheduler or dask_local) else "local",
+            scheduler=scheduler, resume=resume, progress=progress,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        bar.close()
+        typer.echo(f"Interrupted: finished samples are stored in {out}/samples.sqlite; re-run with --resume.", err=True)
+        raise typer.Exit(code=130) from None
+    bar.close()
+    with SampleStore(Path(out) / "samples.sqlite") as store:
+        frame = store.frame()
+    try:
+        analysis = analyse(frame, random_state=seed)
+    except DatasetError as exc:
+        typer.echo(f"Warning: no style table: {exc}", err=True)
+        analysis = None
+    summary = write_outputs(frame, analysis, out)
+    summary["computed"] = stats.computed
+    summary["skipped"] = stats.skipped
+    summary["wall_s"] = round(stats.wall_s, 2)
+    if as_json:
+        typer.echo(json.dumps(summary))
+        return
+    typer.echo((Path(out) / "summary.txt").read_text().rstrip())
+    typer.echo(f"({stats.computed} computed, {stats.skipped} already stored, {stats.wall_s:.1f} s); outputs in {out}/")
 
 
 def main() -> None:

@@ -35,6 +35,7 @@ __all__ = [
     "Style",
     "StyleParams",
     "StyleTable",
+    "derived_table",
 ]
 
 
@@ -358,7 +359,12 @@ class StyleTable(Mapping[Key, StyleParams]):
 
     @classmethod
     def load(cls, path: str | Path) -> StyleTable:
-        """Read a table written by :meth:`save` (or by hand in the same layout)."""
+        """Read a table written by :meth:`save` (or by hand in the same layout). The names
+        ``"paper"`` and ``"derived"`` give the shipped tables."""
+        if str(path) == "paper":
+            return PAPER_TABLE
+        if str(path) == "derived":
+            return derived_table()
         p = Path(path)
         suffix = p.suffix.lower()
         if suffix == ".json":
@@ -452,6 +458,15 @@ def _read_json(p: Path) -> Any:
         raise ParameterError(f"{p}: cannot read file ({exc.strerror}).") from None
     except json.JSONDecodeError as exc:
         raise ParameterError(f"{p}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}).") from None
+
+
+def derived_table() -> StyleTable:
+    """The table lcpersona derived itself: ``lcpersona sweep`` (465 samples, seed 0) on the
+    default scenario, shipped as ``lcpersona/data/tables/derived.json`` (L3 = strongest)."""
+    from importlib import resources
+
+    ref = resources.files("lcpersona") / "data" / "tables" / "derived.json"
+    return StyleTable._from_json(json.loads(ref.read_text(encoding="utf-8")), source="derived.json")
 
 
 def _paper_row(*values: float) -> StyleParams:

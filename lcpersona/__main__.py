@@ -1,0 +1,3 @@
+from lcpersona.cli import main
+
+main()

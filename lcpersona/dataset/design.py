@@ -1,0 +1,203 @@
+"""Sweep designs over the 12 parameters, each discretised into equally spaced values.
+
+- :func:`space_filling` (default): a seeded Latin-hypercube sample snapped to the grid, so every
+  value of every parameter appears about equally often (465 samples by default, the paper's count);
+- :func:`full_factorial`: every combination of a chosen subset, the rest at a base value;
+- :func:`one_at_a_time`: each parameter through its values with the rest at a base value;
+- :func:`read_design`: a CSV or JSON file of parameter sets.
+
+A design is reproducible from (kind, arguments, seed); :func:`design_hash` fingerprints it.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import itertools
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lcpersona.errors import DatasetError, ParameterError
+from lcpersona.params import PARAM_NAMES, SWEEP_RANGES, ParamRange, StyleParams
+
+__all__ = [
+    "Design",
+    "ParameterGrid",
+    "design_hash",
+    "full_factorial",
+    "one_at_a_time",
+    "read_design",
+    "space_filling",
+]
+
+
+@dataclass(frozen=True)
+class ParameterGrid:
+    """Equally spaced values of every parameter within its range.
+
+    Args:
+        n_values: values per parameter (an int for all, or a mapping name -> int; default 5).
+        ranges: parameter ranges (default: the paper's :data:`SWEEP_RANGES`).
+    """
+
+    n_values: int | Mapping[str, int] = 5
+    ranges: Mapping[str, ParamRange] | None = None
+
+    def values(self, name: str) -> tuple[float, ...]:
+        ranges = self.ranges or SWEEP_RANGES
+        if name not in ranges:
+            raise DatasetError(f"Unknown parameter {name!r}; expected one of: {', '.join(PARAM_NAMES)}.")
+        n = self.n_values if isinstance(self.n_values, int) else self.n_values.get(name, 5)
+        if not isinstance(n, int) or n < 1:
+            raise DatasetError(
+                f"The number of values of {name!r} must be an int in the range [1, inf). Got {n!r} instead."
+            )
+        r = ranges[name]
+        if not r.low <= r.high:
+            raise DatasetError(f"The range of {name!r} must have low <= high. Got [{r.low}, {r.high}] instead.")
+        return r.grid(n)
+
+    def base(self) -> dict[str, float]:
+        """The middle value of every parameter."""
+        out = {}
+        for name in PARAM_NAMES:
+            vals = self.values(name)
+            out[name] = vals[len(vals) // 2]
+        return out
+
+
+@dataclass(frozen=True)
+class Design:
+    """An ordered list of parameter sets and how it was made."""
+
+    kind: str
+    samples: tuple[dict[str, float], ...]
+    seed: int
+    description: dict[str, Any]
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def params(self, i: int) -> StyleParams:
+        return StyleParams(**self.samples[i])
+
+
+def design_hash(design: Design) -> str:
+    """A fingerprint of the design's samples (order included)."""
+    text = json.dumps([[s[n] for n in PARAM_NAMES] for s in design.samples])
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _check(samples: list[dict[str, float]], source: str) -> tuple[dict[str, float], ...]:
+    for i, s in enumerate(samples):
+        try:
+            StyleParams(**s)
+        except ParameterError as exc:
+            raise DatasetError(f"{source} sample {i}: {exc}") from None
+    return tuple(samples)
+
+
+def space_filling(n: int = 465, *, seed: int = 0, grid: ParameterGrid | None = None) -> Design:
+    """A Latin-hypercube sample of ``n`` points snapped to the grid values (seeded)."""
+    if not isinstance(n, int) or n < 1:
+        raise DatasetError(f"The number of samples must be an int in the range [1, inf). Got {n!r} instead.")
+    g = grid or ParameterGrid()
+    rng = np.random.default_rng(seed)
+    samples: list[dict[str, float]] = [{} for _ in range(n)]
+    for name in PARAM_NAMES:
+        vals = g.values(name)
+        # one stratum per sample, shuffled per parameter: a Latin hypercube on [0, 1)
+        u = (rng.permutation(n) + rng.random(n)) / n
+        idx = np.minimum((u * len(vals)).astype(int), len(vals) - 1)
+        for i in range(n):
+            samples[i][name] = vals[int(idx[i])]
+    return Design("space_filling", _check(samples, "space_filling"), seed, {"n": n, "grid": _grid_desc(g)})
+
+
+def full_factorial(
+    subset: Sequence[str], *, grid: ParameterGrid | None = None, base: Mapping[str, float] | None = None
+) -> Design:
+    """Every combination of the grid values of ``subset``; the other parameters at ``base``."""
+    g = grid or ParameterGrid()
+    b = dict(base) if base is not None else g.base()
+    unknown = [n for n in subset if n not in PARAM_NAMES]
+    if unknown or not subset:
+        raise DatasetError(
+            f"Unknown parameter(s) {', '.join(unknown) or '(none given)'}; expected: {', '.join(PARAM_NAMES)}."
+        )
+    samples = []
+    for combo in itertools.product(*(g.values(n) for n in subset)):
+        s = dict(b)
+        s.update(dict(zip(subset, combo, strict=True)))
+        samples.append(s)
+    return Design(
+        "full_factorial", _check(samples, "full_factorial"), 0, {"subset": list(subset), "grid": _grid_desc(g)}
+    )
+
+
+def one_at_a_time(*, grid: ParameterGrid | None = None, base: Mapping[str, float] | None = None) -> Design:
+    """The base point, then each parameter through its grid values with the rest at ``base``."""
+    g = grid or ParameterGrid()
+    b = dict(base) if base is not None else g.base()
+    samples = [dict(b)]
+    for name in PARAM_NAMES:
+        for v in g.values(name):
+            if v != b[name]:
+                samples.append({**b, name: v})
+    return Design("one_at_a_time", _check(samples, "one_at_a_time"), 0, {"grid": _grid_desc(g)})
+
+
+def read_design(path: str | Path) -> Design:
+    """A design from a CSV (one column per parameter, one row per sample) or JSON (a list of
+    objects, or ``{"samples": [...]}``) file."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in (".csv", ".json"):
+        raise DatasetError(f"{p}: unsupported design format {suffix or '(none)'!r}; allowed: .csv, .json.")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise DatasetError(f"{p}: cannot read design ({exc.strerror}).") from None
+    rows: list[dict[str, Any]]
+    if suffix == ".csv":
+        reader = csv.DictReader(io.StringIO(text))
+        missing = [n for n in PARAM_NAMES if n not in (reader.fieldnames or [])]
+        if missing:
+            raise DatasetError(
+                f"{p}: missing column(s) {', '.join(missing)}; a design needs: {', '.join(PARAM_NAMES)}."
+            )
+        rows = list(reader)
+    else:
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise DatasetError(f"{p}: not valid JSON (line {exc.lineno}: {exc.msg}).") from None
+        got = data.get("samples") if isinstance(data, dict) else data
+        if not isinstance(got, list):
+            raise DatasetError(f"{p}: expected a list of parameter objects (or {{'samples': [...]}}).")
+        rows = got
+    if not rows:
+        raise DatasetError(f"{p}: the design has no samples.")
+    samples = []
+    for i, row in enumerate(rows):
+        if not isinstance(row, dict):
+            raise DatasetError(f"{p} sample {i}: expected an object with the 12 parameters.")
+        where = f"{p} sample {i}"
+        try:
+            samples.append(
+                StyleParams.from_mapping({k: row[k] for k in row if k in PARAM_NAMES}, source=where).to_dict()
+            )
+        except ParameterError as exc:
+            msg = str(exc)
+            raise DatasetError(msg if msg.startswith(where) else f"{where}: {msg}") from None
+    return Design("file", tuple(samples), 0, {"file": str(p)})
+
+
+def _grid_desc(g: ParameterGrid) -> dict[str, Any]:
+    return {n: list(g.values(n)) for n in PARAM_NAMES}

@@ -1,0 +1,151 @@
+"""Running a design: one closed-loop run per sample, on local worker processes or on Dask.
+
+Every finished sample is written to the :class:`SampleStore` by the parent process as soon as it
+arrives (one writer: no duplicates); a re-run with ``resume=True`` skips what is stored.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lcpersona.dataset.design import Design, design_hash
+from lcpersona.dataset.store import SampleStore
+from lcpersona.errors import DatasetError
+from lcpersona.params import PARAM_NAMES, StyleParams
+from lcpersona.sim.kpi import KPI_NAMES, evaluate
+from lcpersona.sim.simulation import simulate
+
+__all__ = ["SweepStats", "run_design", "run_sample", "sample_seed"]
+
+
+def sample_seed(seed: int, index: int) -> int:
+    """The seed of sample ``index`` in a sweep seeded ``seed`` (for stochastic scenarios)."""
+    return (seed * 1_000_003 + index * 7_919) % (2**31 - 1)
+
+
+def run_sample(payload: tuple[int, dict[str, float], int]) -> dict[str, Any]:
+    """Run one sample (id, parameters, seed) and return its stored row. Top-level so worker
+    processes and Dask can import it."""
+    from lcpersona import __version__
+
+    idx, values, seed = payload
+    t0 = time.perf_counter()
+    params = StyleParams(**values)
+    report = evaluate(simulate(params))
+    row: dict[str, Any] = {"id": idx, **values, "seed": seed, "version": __version__}
+    row["valid"] = int(report.valid)
+    row["reason"] = report.invalid_reason
+    row["n_lane_changes"] = len(report.events)
+    for k in KPI_NAMES:
+        v = report.summary[f"{k}_mean"]
+        row[k] = None if (isinstance(v, float) and math.isnan(v)) else v
+    row["wall_s"] = time.perf_counter() - t0
+    return row
+
+
+@dataclass(frozen=True)
+class SweepStats:
+    total: int
+    computed: int
+    skipped: int
+    wall_s: float
+
+
+def _payloads(design: Design, todo: list[int]) -> list[tuple[int, dict[str, float], int]]:
+    return [(i, {n: design.samples[i][n] for n in PARAM_NAMES}, sample_seed(design.seed, i)) for i in todo]
+
+
+def _local(payloads: list[Any], workers: int) -> Iterator[dict[str, Any]]:
+    if workers == 1:
+        for p in payloads:
+            yield run_sample(p)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(run_sample, p) for p in payloads]
+        try:
+            for f in as_completed(futures):
+                yield f.result()
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+
+
+def _dask(payloads: list[Any], scheduler: str | None, workers: int) -> Iterator[dict[str, Any]]:
+    from distributed import Client, LocalCluster
+    from distributed import as_completed as dask_completed
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler, timeout="10s")
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        futures = client.map(run_sample, payloads, pure=False)
+        for f in dask_completed(futures):
+            yield f.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_design(
+    design: Design,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    executor: str = "local",
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepStats:
+    """Run every sample of ``design`` not yet in ``out/samples.sqlite``.
+
+    Args:
+        workers: worker processes (default: all cores).
+        executor: ``"local"`` (process pool) or ``"dask"`` (``scheduler`` address, or a local
+            Dask cluster of ``workers`` processes when none is given).
+        resume: finish a sweep that the store already holds part of.
+        progress: called with (done, total) after every stored sample.
+    """
+    from lcpersona import __version__
+
+    n_workers = workers or os.cpu_count() or 1
+    if n_workers < 1:
+        raise DatasetError(f"The number of workers must be an int in the range [1, inf). Got {workers} instead.")
+    if executor not in ("local", "dask"):
+        raise DatasetError(f"Unknown executor {executor!r}; allowed: local, dask.")
+    t0 = time.perf_counter()
+    store = SampleStore(Path(out) / "samples.sqlite")
+    try:
+        store.claim(
+            {"design_hash": design_hash(design), "kind": design.kind, "seed": design.seed, "n": len(design),
+             "description": design.description, "version": __version__},
+            resume=resume,
+        )  # fmt: skip
+        done = store.done_ids()
+        todo = [i for i in range(len(design)) if i not in done]
+        payloads = _payloads(design, todo)
+        n_done = len(design) - len(todo)
+        if progress:
+            progress(n_done, len(design))
+        stream = _local(payloads, n_workers) if executor == "local" else _dask(payloads, scheduler, n_workers)
+        for row in stream:
+            store.add(row)
+            n_done += 1
+            if progress:
+                progress(n_done, len(design))
+    finally:
+        store.close()
+    return SweepStats(
+        total=len(design), computed=len(todo), skipped=len(design) - len(todo), wall_s=time.perf_counter() - t0
+    )

@@ -1,0 +1,69 @@
+"""Clustering, naming, t-tests and level selection on features with a known structure."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from lcpersona.dataset.analysis import FEATURE_WEIGHTS, analyse
+from lcpersona.errors import DatasetError
+from lcpersona.params import PAPER_TABLE, PARAM_NAMES, Level, Style
+from lcpersona.sim.kpi import KPI_NAMES
+
+
+def synthetic(n_per: tuple[int, int, int] = (40, 60, 50), seed: int = 0) -> pd.DataFrame:
+    """Three behaviour groups: fast/strong, middle, slow/gentle (T_lc up, a_y down), with noise."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    centres = {0: (2.0, 3.5), 1: (3.5, 1.5), 2: (6.0, 0.5)}
+    idx = 0
+    for g, n in enumerate(n_per):
+        t, ay = centres[g]
+        params = PAPER_TABLE[(list(Style)[g], Level.L2)].to_dict()
+        for _ in range(n):
+            scale = rng.uniform(0.9, 1.1)
+            row = {"id": idx, **params, "valid": True, "reason": ""}
+            row["T_lc"] = t * scale
+            row["max_abs_ax"] = 0.5 + 0.05 * rng.standard_normal()
+            row["E_ax"] = 0.2 + 0.02 * rng.standard_normal()
+            row["max_abs_ay"] = ay / scale
+            row["E_ay"] = ay**2 / 2 / scale
+            row["max_abs_dsw"] = 0.04 * ay / scale
+            row["E_dsw"] = 0.001 * ay / scale
+            row["max_abs_r"] = 0.03 * ay / scale
+            row["E_r"] = 0.001 * ay / scale
+            rows.append(row)
+            idx += 1
+    rows.append({"id": idx, **params, "valid": False, "reason": "collision", **{k: np.nan for k in KPI_NAMES}})
+    return pd.DataFrame(rows)
+
+
+def test_weights_sum_to_one() -> None:
+    assert sum(FEATURE_WEIGHTS.values()) == pytest.approx(1.0, abs=1e-4)
+    assert tuple(FEATURE_WEIGHTS) == KPI_NAMES
+
+
+def test_clusters_are_found_and_named_by_lane_change_time() -> None:
+    a = analyse(synthetic())
+    assert a.counts == {"aggressive": 40, "normal": 60, "conservative": 50}
+    assert len(a.samples) == 150  # the invalid row is left out
+    assert a.p_values["aggressive-normal"] < 1e-10 and a.p_values["normal-conservative"] < 1e-10
+
+
+def test_levels_rise_in_style_intensity_and_the_table_loads() -> None:
+    a = analyse(synthetic())
+    assert len(a.table) == 9
+    for style in Style:
+        s = [a.table.kpis(style, lv)["S"] for lv in Level]
+        assert s[0] < s[1] < s[2]
+        ids = [a.table.kpis(style, lv)["sample_id"] for lv in Level]
+        assert len(set(ids)) == 3
+        picked = a.samples[a.samples["id"].isin(ids)]
+        assert set(picked["style"]) == {style.value}
+    assert set(a.table[(Style.NORMAL, Level.L1)].to_dict()) == set(PARAM_NAMES)
+
+
+def test_too_few_samples_is_a_clear_error() -> None:
+    with pytest.raises(DatasetError, match="Clustering needs at least 9 valid samples"):
+        analyse(synthetic((2, 2, 2)))
