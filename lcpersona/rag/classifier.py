@@ -1,0 +1,211 @@
+"""The embedded default interpreter: deterministic, offline, no server.
+
+It retrieves the top-k examples from the FAISS index (as the RAG prompt would) and classifies
+with a small head trained on the RAG set: the mean of two logistic regressions, one on the MiniLM
+embedding, one on word/character TF-IDF, both with the lexical cue counts of
+:mod:`lcpersona.rag.features` appended. Hyper-parameters were chosen by 5-fold cross-validation on
+the RAG set only (docs/rag.md), never on the evaluation sets.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lcpersona.errors import RagError
+from lcpersona.params import Level, Style
+from lcpersona.rag.dataset import Command, load_rag_dataset
+from lcpersona.rag.embedder import Embedder, default_embedder
+from lcpersona.rag.features import cue_features
+from lcpersona.rag.index import Hit, RagIndex
+
+__all__ = ["EmbeddedClassifier", "Interpretation", "intensity_cue"]
+
+EMBED_WEIGHT = 0.5  # share of the embedding head in the mean of the two heads
+CUE_WEIGHT = 0.5  # scale of the cue counts appended to both heads' inputs
+C_EMBED = 4.0
+C_TFIDF = 10.0
+
+_L1 = re.compile(r"\b(a (little|bit|touch|tad|smidge|notch|hair)|slightly|somewhat|a tiny bit|maybe|bit)\b")
+_L3 = re.compile(
+    r"\b(very|extremely|really|super|as \w+ as (you can|possible|allowed)|max(imum|imally)?|absolutely|"
+    r"most|flat out|all the way|way (more|too)|so late|emergency|urgent(ly)?|asap|right now)\b"
+)
+
+
+def intensity_cue(text: str) -> str:
+    """ "L1" / "L3" when the wording says a little / a lot, else ""."""
+    t = text.lower()
+    if _L3.search(t):
+        return "L3"
+    if _L1.search(t):
+        return "L1"
+    return ""
+
+
+@dataclass(frozen=True)
+class Interpretation:
+    """What a command means.
+
+    Attributes:
+        text: the command.
+        style, level: the interpretation ("L1".."L3").
+        confidence: the probability of ``style`` (0..1).
+        rationale: one sentence on why.
+        backend: which backend produced it (e.g. "embedded", "openai:<model>@<url>").
+        retrieved: the top-k RAG examples (text, style, level, cosine).
+        latency_ms: time to interpret [ms].
+        fallback_from: the backend that failed before this one answered ("" if none).
+        error: the failure of that backend ("" if none).
+    """
+
+    text: str
+    style: str
+    level: str
+    confidence: float
+    rationale: str
+    backend: str
+    retrieved: tuple[tuple[str, str, str, float], ...] = ()
+    latency_ms: float = 0.0
+    fallback_from: str = ""
+    error: str = ""
+    probabilities: dict[str, float] = field(default_factory=dict)
+
+    def as_dict(self, *, explain: bool = False) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "text": self.text,
+            "style": self.style,
+            "level": self.level,
+            "confidence": round(self.confidence, 4),
+            "backend": self.backend,
+            "rationale": self.rationale,
+            "latency_ms": round(self.latency_ms, 3),
+        }
+        if self.fallback_from:
+            out["fallback_from"] = self.fallback_from
+            out["error"] = self.error
+        if explain:
+            out["retrieved"] = [
+                {"text": t, "style": s, "level": lv, "score": round(sc, 4)} for t, s, lv, sc in self.retrieved
+            ]
+            out["probabilities"] = {k: round(v, 4) for k, v in self.probabilities.items()}
+        return out
+
+
+class EmbeddedClassifier:
+    """Retrieval + a small trained head over the RAG set (see the module docstring).
+
+    Args:
+        items: the RAG dataset (default: the shipped one).
+        embedder: default: the shared MiniLM embedder.
+        k: retrieved examples per command (3, as in the paper).
+        cache_dir: where the FAISS index is kept (default: ``$LCPERSONA_CACHE``).
+        random_state: seed of the heads' solvers.
+    """
+
+    backend_id = "embedded"
+
+    def __init__(
+        self,
+        items: Sequence[Command] | None = None,
+        *,
+        embedder: Embedder | None = None,
+        k: int = 3,
+        cache_dir: str | None = None,
+        random_state: int = 0,
+    ) -> None:
+        if k < 1:
+            raise RagError(
+                f"The 'k' parameter of EmbeddedClassifier must be an int in the range [1, inf). Got {k} instead."
+            )
+        self.items = list(items) if items is not None else load_rag_dataset()
+        self.embedder = embedder or default_embedder()
+        self.k = k
+        self.index = RagIndex.load_or_build(self.items, self.embedder, cache_dir)
+        self.random_state = random_state
+        self._fit()
+
+    def _fit(self) -> None:
+        import scipy.sparse as sp
+        from sklearn.feature_extraction.text import TfidfVectorizer
+        from sklearn.linear_model import LogisticRegression
+        from sklearn.pipeline import make_union
+
+        texts = [c.text for c in self.items]
+        y = np.array([c.style for c in self.items])
+        cues = CUE_WEIGHT * cue_features(texts)
+        self._tfidf = make_union(
+            TfidfVectorizer(analyzer="word", ngram_range=(1, 2), sublinear_tf=True),
+            TfidfVectorizer(analyzer="char_wb", ngram_range=(2, 5), sublinear_tf=True, min_df=2),
+        )
+        T = sp.hstack([self._tfidf.fit_transform(texts), sp.csr_matrix(cues)]).tocsr()
+        self._head_t = LogisticRegression(C=C_TFIDF, max_iter=5000, random_state=self.random_state).fit(T, y)
+        E = np.hstack([self.index.vectors, cues])
+        self._head_e = LogisticRegression(C=C_EMBED, max_iter=5000, random_state=self.random_state).fit(E, y)
+        self.classes = [str(c) for c in self._head_e.classes_]
+
+    def probabilities(self, texts: Sequence[str], vectors: np.ndarray | None = None) -> np.ndarray:
+        """(n, 3) class probabilities in ``self.classes`` order."""
+        import scipy.sparse as sp
+
+        vec = self.embedder.encode(texts) if vectors is None else vectors
+        cues = CUE_WEIGHT * cue_features(texts)
+        pe = self._head_e.predict_proba(np.hstack([vec, cues]))
+        pt = self._head_t.predict_proba(sp.hstack([self._tfidf.transform(texts), sp.csr_matrix(cues)]).tocsr())
+        return np.asarray(EMBED_WEIGHT * pe + (1 - EMBED_WEIGHT) * pt)
+
+    def classify(self, text: str) -> Interpretation:
+        return self.classify_batch([text])[0]
+
+    def retrieve(self, text: str, k: int | None = None) -> list[Hit]:
+        return self.index.retrieve(self.embedder.encode([text])[0], k or self.k)
+
+    def classify_batch(self, texts: Sequence[str]) -> list[Interpretation]:
+        """Interpret many commands at once (one embedding pass, one search)."""
+        for t in texts:
+            if not t or not t.strip():
+                raise RagError('The command is empty; give a sentence such as "I\'m late for my flight".')
+        t0 = time.perf_counter()
+        vec = self.embedder.encode(texts)
+        probs = self.probabilities(texts, vec)
+        scores, ids = self.index.search(vec, self.k)
+        per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
+        out = []
+        for row, text in enumerate(texts):
+            p = probs[row]
+            style = self.classes[int(np.argmax(p))]
+            hits = [(self.items[int(i)], float(s)) for s, i in zip(scores[row], ids[row], strict=True) if i >= 0]
+            level = intensity_cue(text) or _neighbour_level(hits, style) or Level.L2.value
+            same = [h for h in hits if h[0].style == style]
+            why = (
+                "closest examples: " + "; ".join(f"'{h[0].text}' ({h[0].style})" for h in hits[:2])
+                if hits
+                else "no examples retrieved"
+            )
+            out.append(
+                Interpretation(
+                    text=text,
+                    style=Style.parse(style).value,
+                    level=level,
+                    confidence=float(p.max()),
+                    rationale=f"{len(same)} of {len(hits)} {why}",
+                    backend=self.backend_id,
+                    retrieved=tuple((h[0].text, h[0].style, h[0].level, h[1]) for h in hits),
+                    latency_ms=per,
+                    probabilities={c: float(v) for c, v in zip(self.classes, p, strict=True)},
+                )
+            )
+        return out
+
+
+def _neighbour_level(hits: list[tuple[Command, float]], style: str) -> str:
+    votes: dict[str, float] = {}
+    for cmd, score in hits:
+        if cmd.style == style and cmd.level:
+            votes[cmd.level] = votes.get(cmd.level, 0.0) + score
+    return max(votes, key=lambda k: votes[k]) if votes else ""

@@ -1,0 +1,168 @@
+"""The RAG dataset and the three evaluation sets, shipped with the package.
+
+Source of truth: the hand-written files in ``lcpersona/data/rag/src`` (one command per line,
+``<level><difficulty> <text>`` under ``## <explicitness> <situation>`` headers, one file per
+style), plus any accepted output of ``lcpersona rag generate`` passed in explicitly.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from importlib import resources
+from pathlib import Path
+
+from lcpersona.errors import RagError
+from lcpersona.params import Style
+
+__all__ = [
+    "EVAL_SETS",
+    "HOLDOUT",
+    "Command",
+    "dataset_hash",
+    "length_bucket",
+    "load_eval_set",
+    "load_rag_dataset",
+    "read_jsonl",
+]
+
+EVAL_SETS: tuple[str, ...] = ("explicit", "mixed", "implicit")
+#: A blind set of 60 (written without looking at the classifier's outputs), reported beside the three.
+HOLDOUT = "holdout"
+_DIFFICULTY = {"e": "easy", "m": "medium", "h": "hard"}
+
+
+@dataclass(frozen=True)
+class Command:
+    """One labelled command.
+
+    Attributes:
+        text: what the passenger says.
+        style: aggressive / normal / conservative.
+        level: "L1".."L3" where the text implies an intensity, else "".
+        explicitness: "explicit" (names the style or the driving quality) or "implicit".
+        difficulty: easy / medium / hard (how much inference the label needs).
+        length: short (<= 5 words), medium (6-14), long (>= 15).
+        situation: what the command is about (urgency, health, weather, feedback, ...).
+        provenance: who wrote it ("hand-written", or "generated:<model>" for agent output).
+        id: stable id ("<file>:<line>").
+    """
+
+    text: str
+    style: str
+    level: str
+    explicitness: str
+    difficulty: str
+    length: str
+    situation: str
+    provenance: str
+    id: str
+
+    def as_dict(self) -> dict[str, str]:
+        return asdict(self)
+
+
+def length_bucket(text: str) -> str:
+    n = len(text.split())
+    return "short" if n <= 5 else ("medium" if n <= 14 else "long")
+
+
+def _parse(text: str, *, name: str, style: str | None) -> list[Command]:
+    out: list[Command] = []
+    section = ("", "")
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("# "):
+            continue
+        if line.startswith("## "):
+            parts = line[3:].split()
+            section = (parts[0], parts[1] if len(parts) > 1 else "")
+            continue
+        if len(line) < 4 or line[0] not in "123-" or line[1] not in _DIFFICULTY or line[2] != " ":
+            raise RagError(f"{name} line {lineno}: expected '<level 1-3 or -><e|m|h> <text>'. Got {raw!r}.")
+        kind, second = section
+        if style is None:  # the eval file: "## <set> <style>"
+            st, expl = second, kind.replace("mixed-", "")
+        else:
+            st, expl = style, kind
+        if expl not in ("explicit", "implicit"):
+            raise RagError(f"{name} line {lineno}: section {kind!r} is not explicit/implicit.")
+        cmd_text = line[3:].strip()
+        out.append(
+            Command(
+                text=cmd_text,
+                style=Style.parse(st).value,
+                level="" if line[0] == "-" else f"L{line[0]}",
+                explicitness=expl,
+                difficulty=_DIFFICULTY[line[1]],
+                length=length_bucket(cmd_text),
+                situation=second if style is not None else kind,
+                provenance="hand-written",
+                id=f"{name}:{lineno}",
+            )
+        )
+    return out
+
+
+def _src(name: str) -> str:
+    return (resources.files("lcpersona") / "data" / "rag" / "src" / name).read_text(encoding="utf-8")
+
+
+def read_jsonl(path: str | Path) -> list[Command]:
+    """Commands from a JSONL file (one object with the :class:`Command` fields per line)."""
+    p = Path(path)
+    out = []
+    try:
+        lines = p.read_text(encoding="utf-8").splitlines()
+    except OSError as exc:
+        raise RagError(f"{p}: cannot read ({exc.strerror}).") from None
+    for i, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            d = json.loads(line)
+            text = str(d["text"]).strip()
+            out.append(
+                Command(
+                    text=text, style=Style.parse(d["style"]).value, level=str(d.get("level") or ""),
+                    explicitness=str(d.get("explicitness", "implicit")), difficulty=str(d.get("difficulty", "medium")),
+                    length=length_bucket(text), situation=str(d.get("situation", "")),
+                    provenance=str(d.get("provenance", "file")), id=str(d.get("id", f"{p.name}:{i}")),
+                )
+            )  # fmt: skip
+        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+            raise RagError(f"{p} line {i}: not a command object ({exc}).") from None
+    return out
+
+
+def load_rag_dataset(extra: Iterable[str | Path] = ()) -> list[Command]:
+    """The shipped RAG dataset (900 hand-written commands) plus any extra JSONL files."""
+    items: list[Command] = []
+    for style in ("aggressive", "normal", "conservative"):
+        items += _parse(_src(f"{style}.txt"), name=f"{style}.txt", style=style)
+    for path in extra:
+        items += read_jsonl(path)
+    return items
+
+
+def load_eval_set(name: str) -> list[Command]:
+    """One of the evaluation sets: "explicit", "mixed" or "implicit" (80 commands each), or
+    "holdout" (60 blind commands)."""
+    if name == HOLDOUT:
+        return _parse(_src("holdout.txt"), name="holdout.txt", style=None)
+    if name not in EVAL_SETS:
+        raise RagError(f"Unknown evaluation set {name!r}; allowed: {', '.join((*EVAL_SETS, HOLDOUT))}.")
+    items = _parse(_src("eval.txt"), name="eval.txt", style=None)
+    if name == "mixed":
+        return [c for c in items if c.situation.startswith("mixed-")]
+    return [c for c in items if c.situation == name]
+
+
+def dataset_hash(items: Sequence[Command]) -> str:
+    """Fingerprint of the texts and labels (what the index depends on)."""
+    h = hashlib.sha256()
+    for c in items:
+        h.update(f"{c.text}\t{c.style}\t{c.level}\n".encode())
+    return h.hexdigest()[:16]

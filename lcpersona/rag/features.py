@@ -1,0 +1,81 @@
+"""Hand-made lexical cues of the three styles, with negation and "too ..." complaints.
+
+Sentence embeddings place "drive faster" and "drive slower" close together; these cue counts give
+the learned head the direction. Each token is matched by prefix against small cue lists; a
+negator ("not", "don't", "no", "less", "stop", "never", "without", "avoid", "neither", "nor")
+flips the cues in the next three tokens, and "too <cue>" is a complaint that asks for the opposite.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["CUE_NAMES", "cue_features"]
+
+FAST = ("aggress", "agress", "sport", "fast", "quick", "speed", "hurr", "rush", "accelerat", "dynamic",
+        "assertive", "decisive", "sharp", "snapp", "brisk", "rac", "zoom", "asap", "late", "urgent", "emergenc",
+        "floor", "push", "hard", "risk", "bold", "swift", "pace", "step on", "move it", "energ", "lively", "punch",
+        "thrill", "excit", "adrenalin", "timid", "sluggish", "snail", "crawl", "dawdl", "flat out")  # fmt: skip
+SLOW = ("slow", "careful", "caution", "cautious", "gentl", "calm", "smooth", "soft", "comfort", "relax", "eas",
+        "safe", "defensiv", "patient", "abrupt", "jerk", "scar", "sick", "nause", "queas", "dizz", "nervous",
+        "anxious", "afraid", "fragil", "delicat", "sleep", "asleep", "nap", "baby", "pregnan", "ice", "icy",
+        "fog", "rain", "snow", "slipp", "elderly", "grandm", "grandp", "spill", "terrif", "fright", "peace",
+        "tone it down", "chill", "hurt", "injur", "surgery", "pain", "lazi", "lazy", "leisur")  # fmt: skip
+NORMAL = ("normal", "regular", "standard", "usual", "default", "moderat", "balanc", "average", "typical",
+          "ordinar", "middle", "medium", "in between", "routine", "as always", "everyday", "on time", "on schedule",
+          "sensibl", "reasonabl", "steady", "cruis", "unremarkabl", "unexceptional")  # fmt: skip
+NEGATORS = {"not", "don't", "dont", "no", "never", "less", "stop", "without", "avoid", "neither", "nor", "nothing",
+            "cancel", "isn't", "aren't", "wasn't", "won't", "can't", "cannot", "nobody", "none"}  # fmt: skip
+CUE_NAMES: tuple[str, ...] = ("fast", "slow", "normal", "not_fast", "not_slow", "not_normal", "too_fast", "too_slow")
+#: Words that end a negation's scope ("less caution, more speed"; "not fast but steady").
+SCOPE_END = {"more", "but", "and", "just", "instead", "rather", "only", ",", ".", "!", "?", ";"}
+#: "slow <one of these>" describes other traffic: a complaint about being held up.
+OTHERS = {"traffic", "cars", "car", "drivers", "driver", "truck", "trucks", "lorry", "lorries", "van", "vans",
+          "vehicles", "people", "guy", "guys", "ones", "bus", "buses", "caravan", "tractor"}  # fmt: skip
+
+_TOKEN = re.compile(r"[a-z']+|[,.!?;]")
+
+
+def _cues(tokens: list[str], text: str) -> tuple[list[tuple[int, str]], set[int]]:
+    found: list[tuple[int, str]] = []
+    for i, tok in enumerate(tokens):
+        for name, stems in (("fast", FAST), ("slow", SLOW), ("normal", NORMAL)):
+            if any(" " not in s and tok.startswith(s) for s in stems):
+                found.append((i, name))
+                break
+    for name, stems in (("fast", FAST), ("slow", SLOW), ("normal", NORMAL)):
+        for s in stems:
+            if " " in s:
+                for m in re.finditer(re.escape(s), text):
+                    found.append((len(_TOKEN.findall(text[: m.start()])), name))
+    negated: set[int] = set()
+    for i, tok in enumerate(tokens):
+        if tok in NEGATORS or tok.endswith("n't"):
+            for j in range(i + 1, min(i + 4, len(tokens))):
+                if tokens[j] in SCOPE_END:
+                    break
+                negated.add(j)
+    return found, negated
+
+
+def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
+    """(n, 8) counts: fast, slow, normal cues; the same negated; "too" + fast / slow cue."""
+    out = np.zeros((len(texts), len(CUE_NAMES)))
+    for row, raw in enumerate(texts):
+        text = raw.lower()
+        tokens = _TOKEN.findall(text)
+        found, negated = _cues(tokens, text)
+        for i, name in found:
+            too = i > 0 and tokens[i - 1] == "too" and i not in negated
+            others = name == "slow" and i + 1 < len(tokens) and tokens[i + 1] in OTHERS
+            if (too and name in ("fast", "slow")) or others:
+                out[row, CUE_NAMES.index(f"too_{name}")] += 1
+            elif i in negated:
+                out[row, CUE_NAMES.index(f"not_{name}")] += 1
+            else:
+                out[row, CUE_NAMES.index(name)] += 1
+    return out
