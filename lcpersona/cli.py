@@ -109,8 +109,9 @@ def demo() -> None:
         res = plan_lane_change(PAPER_TABLE[(st, Level.L2)], style=st, level=Level.L2)
         typer.echo(_format_plan(res))
         typer.echo("")
-    typer.echo("Closed loop on the three-vehicle scenario (lcpersona drive):")
-    drive(style="aggressive", level="L1", table=None, params=None, scenario=None, out="demo-out", as_json=False)
+    typer.echo("A command in, a lane change out (lcpersona drive --command ..., embedded interpreter):")
+    drive(style="normal", level="L2", table=None, params=None, scenario=None, out="demo-out", as_json=False,
+          command_text="I'm late for my flight", backend="embedded", model=None, base_url=None)  # fmt: skip
 
 
 @command
@@ -126,8 +127,16 @@ def drive(
     ] = None,
     out: Annotated[str | None, typer.Option(help="Write trace.csv, summary.json and figure.png here.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    command_text: Annotated[
+        str | None, typer.Option("--command", help="A passenger's command; its interpretation picks style and level.")
+    ] = None,
+    backend: Annotated[str, typer.Option(help="Interpreter for --command: embedded, openai or ollama.")] = "embedded",
+    model: Annotated[str | None, typer.Option(help="Model for an LLM backend.")] = None,
+    base_url: Annotated[str | None, typer.Option(help="Server URL for an LLM backend.")] = None,
 ) -> None:
-    """Drive the scenario with one parameter set and report the lane-change KPIs."""
+    """Drive the scenario with one parameter set and report the lane-change KPIs.
+
+    With --command, the command is interpreted first and its (style, level) picks the row."""
     from pathlib import Path
 
     from lcpersona.params import PAPER_TABLE, Level, Style, StyleParams, StyleTable
@@ -135,6 +144,14 @@ def drive(
     from lcpersona.sim.scenario import DEFAULT_SCENARIO, load_scenario
     from lcpersona.sim.simulation import simulate
 
+    interpretation = None
+    if command_text is not None:
+        clf = _interpreter(backend, "rag", model, base_url, 3, True, 30.0)
+        try:
+            interpretation = clf.classify(command_text)
+        finally:
+            _close(clf)
+        style, level = interpretation.style, interpretation.level
     st, lv = Style.parse(style), Level.parse(level)
     p = StyleParams.load(params) if params else (StyleTable.load(table) if table else PAPER_TABLE)[st, lv]
     sc = load_scenario(scenario) if scenario else DEFAULT_SCENARIO
@@ -153,6 +170,7 @@ def drive(
         ],
         "summary": summary,
         "tracking": {k: round(v, 5) for k, v in rep.tracking.items()},
+        "interpretation": interpretation.as_dict(explain=True) if interpretation else None,
         "wall_s": round(result.wall_time, 3),
         "qp_s": round(result.qp_time, 3),
     }
@@ -168,6 +186,11 @@ def drive(
     if as_json:
         typer.echo(json.dumps(data))
         return
+    if interpretation is not None:
+        typer.echo(
+            f'"{interpretation.text}" -> {interpretation.style} {interpretation.level} '
+            f"(confidence {interpretation.confidence:.2f}, {interpretation.backend})"
+        )
     typer.echo(f"{st.value} {lv.value} on '{sc.name}': {'valid' if rep.valid else 'INVALID: ' + rep.invalid_reason}")
     typer.echo(f"  {len(rep.events)} lane changes; run {result.wall_time:.2f} s wall ({result.qp_time:.2f} s in OSQP)")
     for e in rep.events:
@@ -258,6 +281,225 @@ def sweep(
         return
     typer.echo((Path(out) / "summary.txt").read_text().rstrip())
     typer.echo(f"({stats.computed} computed, {stats.skipped} already stored, {stats.wall_s:.1f} s); outputs in {out}/")
+
+
+def _interpreter(backend: str, mode: str, model: str | None, base_url: str | None, k: int, fallback: bool,
+                 timeout: float) -> Any:  # fmt: skip
+    """The classifier for --backend/--mode (embedded needs no server)."""
+    from lcpersona.errors import RagError
+    from lcpersona.rag.classifier import EmbeddedClassifier, ZeroShotEmbeddingClassifier
+
+    if mode not in ("rag", "zero-shot"):
+        raise RagError(f"Unknown mode {mode!r}; allowed: rag, zero-shot.")
+    if backend == "embedded":
+        if mode == "zero-shot":
+            return ZeroShotEmbeddingClassifier()
+        return EmbeddedClassifier(k=k)
+    from lcpersona.rag.backends import make_backend
+    from lcpersona.rag.llm import LLMClassifier
+
+    emb = EmbeddedClassifier(k=k)
+    chat = make_backend(backend, base_url=base_url, model=model, timeout=timeout)
+    return LLMClassifier(chat, index=emb.index, mode=mode, k=k, fallback=emb if fallback else None)
+
+
+def _close(clf: Any) -> None:
+    close = getattr(clf, "close", None)
+    if callable(close):
+        close()
+
+
+def _read_commands(path: str) -> list[str]:
+    """One command per line, or CSV/TSV/JSONL with a 'text' (or 'command') column."""
+    import csv
+    from pathlib import Path
+
+    from lcpersona.errors import RagError
+
+    p = Path(path)
+    try:
+        raw = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise RagError(f"{p}: cannot read ({exc.strerror}).") from None
+    suffix = p.suffix.lower()
+    if suffix == ".jsonl":
+        out = []
+        for n, line in enumerate(raw.splitlines(), start=1):
+            if line.strip():
+                try:
+                    obj = json.loads(line)
+                except json.JSONDecodeError:
+                    raise RagError(f"{p} line {n}: not a JSON object.") from None
+                text = obj.get("text", obj.get("command")) if isinstance(obj, dict) else None
+                if not isinstance(text, str):
+                    raise RagError(f"{p} line {n}: no 'text' field.")
+                out.append(text)
+        return out
+    if suffix in (".csv", ".tsv"):
+        reader = csv.DictReader(raw.splitlines(), delimiter="\t" if suffix == ".tsv" else ",")
+        col = next((c for c in ("text", "command") if c in (reader.fieldnames or [])), None)
+        if col is None:
+            raise RagError(f"{p}: no 'text' column; columns: {', '.join(reader.fieldnames or [])}.")
+        return [row[col] or "" for row in reader]
+    return [line for line in raw.splitlines() if line.strip()]
+
+
+@command
+def classify(
+    text: Annotated[str | None, typer.Argument(help='The command, e.g. "I\'m late for my flight".')] = None,
+    input: Annotated[
+        str | None, typer.Option("--input", help="Batch: a file of commands (lines, CSV/TSV/JSONL).")
+    ] = None,
+    output: Annotated[str | None, typer.Option("--output", help="Batch: write one JSON object per line here.")] = None,
+    mode: Annotated[str, typer.Option(help="rag (retrieved examples) or zero-shot.")] = "rag",
+    backend: Annotated[str, typer.Option(help="embedded (default, offline), openai or ollama.")] = "embedded",
+    model: Annotated[str | None, typer.Option(help="Model name for an LLM backend.")] = None,
+    base_url: Annotated[str | None, typer.Option(help="Server URL for an LLM backend.")] = None,
+    k: Annotated[int, typer.Option(min=1, max=20, help="Retrieved examples.")] = 3,
+    fallback: Annotated[
+        bool, typer.Option("--fallback", help="Fall back to the embedded backend if the LLM fails.")
+    ] = False,
+    timeout: Annotated[float, typer.Option(min=0.1, help="LLM request timeout [s].")] = 30.0,
+    explain: Annotated[bool, typer.Option("--explain", help="Show the retrieved examples and scores.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Interpret a passenger's command as a driving style and level."""
+    from lcpersona.errors import RagError
+
+    if input is None:
+        if text is None or not text.strip():
+            raise RagError('The command is empty; give a sentence such as "I\'m late for my flight".')
+        clf = _interpreter(backend, mode, model, base_url, k, fallback, timeout)
+        try:
+            res = clf.classify(text)
+        finally:
+            _close(clf)
+        if as_json:
+            typer.echo(json.dumps(res.as_dict(explain=explain)))
+            return
+        typer.echo(f"style: {res.style}  level: {res.level}  confidence: {res.confidence:.2f}  backend: {res.backend}")
+        if res.fallback_from:
+            typer.echo(f"  (fell back from {res.fallback_from}: {res.error})")
+        if explain:
+            typer.echo(f"  rationale: {res.rationale}")
+            for t, s, lv, sc in res.retrieved:
+                typer.echo(f"  {sc:.3f}  {s:<12} {lv or '-':<3} {t}")
+        return
+    texts = _read_commands(input)
+    for n, t in enumerate(texts, start=1):
+        if not t.strip():
+            raise RagError(f"{input}: command {n} is empty.")
+    clf = _interpreter(backend, mode, model, base_url, k, fallback, timeout)
+    try:
+        results = clf.classify_batch(texts)
+    finally:
+        _close(clf)
+    lines = [json.dumps(r.as_dict(explain=explain)) for r in results]
+    if output:
+        from pathlib import Path
+
+        Path(output).write_text("\n".join(lines) + "\n", encoding="utf-8")
+        typer.echo(f"{len(lines)} commands interpreted -> {output}")
+    else:
+        typer.echo("\n".join(lines))
+
+
+@command
+def eval(
+    backend: Annotated[str, typer.Option(help="embedded, openai or ollama.")] = "embedded",
+    model: Annotated[str | None, typer.Option(help="Model name for an LLM backend.")] = None,
+    base_url: Annotated[str | None, typer.Option(help="Server URL for an LLM backend.")] = None,
+    modes: Annotated[str, typer.Option(help="Comma-separated: zero-shot,rag.")] = "zero-shot,rag",
+    sets: Annotated[
+        str, typer.Option(help="Comma-separated: explicit,mixed,implicit,holdout.")
+    ] = "explicit,mixed,implicit",
+    limit: Annotated[int | None, typer.Option(min=1, help="Only the first N commands of each set.")] = None,
+    out: Annotated[str, typer.Option(help="Folder for eval.csv and the confusion matrices.")] = "eval-out",
+    timeout: Annotated[float, typer.Option(min=0.1, help="LLM request timeout [s].")] = 60.0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Accuracy on the evaluation sets, zero-shot vs RAG, like the paper's accuracy table."""
+    from lcpersona.rag.dataset import load_eval_set
+    from lcpersona.rag.evaluate import evaluate_set, format_table, write_results
+
+    rows = []
+    mode_list = [m.strip() for m in modes.split(",") if m.strip()]
+    set_list = [s_.strip() for s_ in sets.split(",") if s_.strip()]
+    for mode in mode_list:
+        clf = _interpreter(backend, mode, model, base_url, 3, False, timeout)
+        name = backend if backend == "embedded" else f"{backend}:{model or 'default'}"
+        try:
+            for s_ in set_list:
+                items = load_eval_set(s_)[:limit]
+                rows.append(evaluate_set(s_, items, clf.classify_batch, backend=name, mode=mode))
+        finally:
+            _close(clf)
+    path = write_results(rows, out)
+    if as_json:
+        typer.echo(json.dumps([{"set": r.set, "backend": r.backend, "mode": r.mode, "n": r.n,
+                                "accuracy": round(r.accuracy, 2), "level_accuracy": round(r.level_accuracy, 2)}
+                               for r in rows]))  # fmt: skip
+        return
+    typer.echo(format_table(rows))
+    typer.echo(f"written: {path} and confusion matrices in {out}/")
+
+
+rag_app = typer.Typer(no_args_is_help=True, help="The RAG dataset: export, index, generate.")
+app.add_typer(rag_app, name="rag")
+
+
+@rag_app.command("export")
+def rag_export(out: Annotated[str, typer.Option(help="Output .jsonl")] = "rag_dataset.jsonl") -> None:
+    """Write the shipped RAG dataset (and nothing else) as JSONL."""
+    from pathlib import Path
+
+    from lcpersona.rag.dataset import load_rag_dataset
+
+    items = load_rag_dataset()
+    Path(out).write_text("\n".join(json.dumps(c.as_dict()) for c in items) + "\n", encoding="utf-8")
+    typer.echo(f"{len(items)} commands -> {out}")
+
+
+def _agent(spec: str, timeout: float) -> Any:
+    """'openai:MODEL@URL' or 'ollama:MODEL@URL'."""
+    from lcpersona.errors import RagError
+    from lcpersona.rag.backends import make_backend
+
+    kind, _, rest = spec.partition(":")
+    model, _, url = rest.partition("@")
+    if kind not in ("openai", "ollama") or not model or not url:
+        raise RagError(f"Bad agent {spec!r}; expected openai:MODEL@URL or ollama:MODEL@URL.")
+    return make_backend(kind, base_url=url, model=model, timeout=timeout)
+
+
+@rag_app.command("generate")
+def rag_generate(
+    question_agent: Annotated[list[str], typer.Option(help="openai:MODEL@URL (repeat for several models).")],
+    answer_agent: Annotated[str, typer.Option(help="openai:MODEL@URL")],
+    validation_agent: Annotated[str, typer.Option(help="openai:MODEL@URL")],
+    n: Annotated[int, typer.Option(min=1, help="Configurations to generate.")] = 30,
+    seed: Annotated[int, typer.Option(min=0)] = 0,
+    out: Annotated[str, typer.Option(help="Output folder (accepted/ambiguous/rejected .jsonl).")] = "rag-generated",
+    timeout: Annotated[float, typer.Option(min=0.1)] = 120.0,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+) -> None:
+    """Generate commands with question, answer and validation agents (resumable, de-duplicated)."""
+    try:
+        from lcpersona.rag.dataset import load_rag_dataset
+        from lcpersona.rag.embedder import default_embedder
+        from lcpersona.rag.generate import Generator, configurations
+
+        gen = Generator([_agent(q, timeout) for q in question_agent], _agent(answer_agent, timeout),
+                        _agent(validation_agent, timeout), default_embedder(), existing=load_rag_dataset())  # fmt: skip
+        try:
+            counts = gen.run(configurations(n, seed=seed), out)
+        finally:
+            for agent in {id(a): a for a in [*gen.question_agents, gen.answer_agent, gen.validation_agent]}.values():
+                _close(agent)
+    except LcPersonaError as exc:
+        typer.echo(f"Error: {exc}", err=True)
+        raise typer.Exit(code=2) from None
+    typer.echo(json.dumps(counts) if as_json else ", ".join(f"{k}: {v}" for k, v in counts.items()) + f" -> {out}/")
 
 
 def main() -> None:

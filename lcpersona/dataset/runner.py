@@ -17,7 +17,7 @@ from typing import Any
 
 from lcpersona.dataset.design import Design, design_hash
 from lcpersona.dataset.store import SampleStore
-from lcpersona.errors import DatasetError
+from lcpersona.errors import DatasetError, SimulationError
 from lcpersona.params import PARAM_NAMES, StyleParams
 from lcpersona.sim.kpi import KPI_NAMES, evaluate
 from lcpersona.sim.simulation import simulate
@@ -38,8 +38,12 @@ def run_sample(payload: tuple[int, dict[str, float], int]) -> dict[str, Any]:
     idx, values, seed = payload
     t0 = time.perf_counter()
     params = StyleParams(**values)
-    report = evaluate(simulate(params))
     row: dict[str, Any] = {"id": idx, **values, "seed": seed, "version": __version__}
+    try:
+        report = evaluate(simulate(params))
+    except SimulationError as exc:  # the run could not start (e.g. no first plan): an invalid sample
+        row.update(valid=0, reason=f"planning failure ({exc})", n_lane_changes=0, wall_s=time.perf_counter() - t0)
+        return row
     row["valid"] = int(report.valid)
     row["reason"] = report.invalid_reason
     row["n_lane_changes"] = len(report.events)

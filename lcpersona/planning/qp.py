@@ -152,10 +152,11 @@ APOLLO_PATH_SETTINGS = OsqpSettings(time_limit=0.09)
 #: about 600 ADMM iterations per re-plan, and the polish step succeeds where it failed with
 #: looser tolerances (docs/planning.md).
 SPEED_SETTINGS = OsqpSettings(eps_abs=1e-5, eps_rel=1e-5, rho=10.0, scaling=1, check_termination=5)
-#: lcpersona's path settings: Apollo's tolerances and 0.09 s limit, a convergence test every 5
-#: iterations and no polish step: on the 9 presets in closed loop the KPIs agree with the polished
-#: solve to 0.01 s / 0.001 m/s^2 and a run takes half the QP time (docs/planning.md).
-PATH_SETTINGS = OsqpSettings(time_limit=0.09, check_termination=5, polishing=False)
+#: lcpersona's path settings: Apollo's tolerances, a convergence test every 5 iterations and no
+#: polish step: on the 9 presets in closed loop the KPIs agree with the polished solve to
+#: 0.01 s / 0.001 m/s^2 and a run takes half the QP time (docs/planning.md). No wall-clock time
+#: limit (Apollo's is 0.09 s): with one, a loaded machine changes the results; max_iter caps the work.
+PATH_SETTINGS = OsqpSettings(check_termination=5, polishing=False)
 #: Unit block scaling (what the lcpersona optimizers use; Apollo's is APOLLO_SCALE).
 UNIT_SCALE: tuple[float, float, float] = (1.0, 1.0, 1.0)
 

@@ -24,7 +24,16 @@ from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.features import cue_features
 from lcpersona.rag.index import Hit, RagIndex
 
-__all__ = ["EmbeddedClassifier", "Interpretation", "intensity_cue"]
+__all__ = ["STYLE_DESCRIPTIONS", "EmbeddedClassifier", "Interpretation", "ZeroShotEmbeddingClassifier", "intensity_cue"]
+
+#: What each style means, in words (the zero-shot embedding baseline compares commands to these).
+STYLE_DESCRIPTIONS: dict[str, str] = {
+    "aggressive": "Drive fast and aggressively with quick lane changes and overtakes, because I am in a hurry "
+    "or late, or the road is empty.",
+    "normal": "Drive normally at an ordinary, balanced pace, like on a routine trip where we are on schedule.",
+    "conservative": "Drive slowly, gently and carefully with smooth lane changes, because a passenger is asleep, "
+    "sick, pregnant or elderly, the cargo is fragile, or the weather is bad.",
+}
 
 EMBED_WEIGHT = 0.5  # share of the embedding head in the mean of the two heads
 CUE_WEIGHT = 0.5  # scale of the cue counts appended to both heads' inputs
@@ -209,3 +218,36 @@ def _neighbour_level(hits: list[tuple[Command, float]], style: str) -> str:
         if cmd.style == style and cmd.level:
             votes[cmd.level] = votes.get(cmd.level, 0.0) + score
     return max(votes, key=lambda k: votes[k]) if votes else ""
+
+
+class ZeroShotEmbeddingClassifier:
+    """The zero-shot baseline of the embedded backend: no RAG data, the style whose description
+    (:data:`STYLE_DESCRIPTIONS`) is the most similar to the command."""
+
+    backend_id = "embedded"
+
+    def __init__(self, embedder: Embedder | None = None) -> None:
+        self.embedder = embedder or default_embedder()
+        self.classes = list(STYLE_DESCRIPTIONS)
+        self._protos = self.embedder.encode([STYLE_DESCRIPTIONS[c] for c in self.classes])
+
+    def classify_batch(self, texts: Sequence[str]) -> list[Interpretation]:
+        t0 = time.perf_counter()
+        sims = self.embedder.encode(texts) @ self._protos.T
+        per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
+        out = []
+        for text, row in zip(texts, sims, strict=True):
+            e = np.exp((row - row.max()) / 0.05)
+            p = e / e.sum()
+            style = self.classes[int(np.argmax(row))]
+            out.append(
+                Interpretation(
+                    text=text, style=style, level=intensity_cue(text) or "L2", confidence=float(p.max()),
+                    rationale=f"closest style description: {style}", backend=self.backend_id, latency_ms=per,
+                    probabilities={c: float(v) for c, v in zip(self.classes, p, strict=True)},
+                )
+            )  # fmt: skip
+        return out
+
+    def classify(self, text: str) -> Interpretation:
+        return self.classify_batch([text])[0]

@@ -3,7 +3,8 @@
 Sentence embeddings place "drive faster" and "drive slower" close together; these cue counts give
 the learned head the direction. Each token is matched by prefix against small cue lists; a
 negator ("not", "don't", "no", "less", "stop", "never", "without", "avoid", "neither", "nor")
-flips the cues in the next three tokens, and "too <cue>" is a complaint that asks for the opposite.
+flips the cues in the next three tokens, and "too <speed word>" ("too fast", "too timid") or
+"slow <traffic>" is a complaint that asks for the opposite.
 """
 
 from __future__ import annotations
@@ -31,6 +32,9 @@ NORMAL = ("normal", "regular", "standard", "usual", "default", "moderat", "balan
 NEGATORS = {"not", "don't", "dont", "no", "never", "less", "stop", "without", "avoid", "neither", "nor", "nothing",
             "cancel", "isn't", "aren't", "wasn't", "won't", "can't", "cannot", "nobody", "none"}  # fmt: skip
 CUE_NAMES: tuple[str, ...] = ("fast", "slow", "normal", "not_fast", "not_slow", "not_normal", "too_fast", "too_slow")
+#: "too <one of these>" is a complaint about speed that asks for the opposite ("too fast", "too timid").
+FAST_LITERAL = ("fast", "quick", "aggress", "sharp", "sport", "hard", "rough", "rush", "hast")
+SLOW_LITERAL = ("slow", "gentl", "careful", "cautious", "timid", "soft", "calm", "sluggish", "hesitant", "polite")
 #: Words that end a negation's scope ("less caution, more speed"; "not fast but steady").
 SCOPE_END = {"more", "but", "and", "just", "instead", "rather", "only", ",", ".", "!", "?", ";"}
 #: "slow <one of these>" describes other traffic: a complaint about being held up.
@@ -70,10 +74,14 @@ def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
         tokens = _TOKEN.findall(text)
         found, negated = _cues(tokens, text)
         for i, name in found:
+            tok = tokens[i] if i < len(tokens) else ""
             too = i > 0 and tokens[i - 1] == "too" and i not in negated
-            others = name == "slow" and i + 1 < len(tokens) and tokens[i + 1] in OTHERS
-            if (too and name in ("fast", "slow")) or others:
-                out[row, CUE_NAMES.index(f"too_{name}")] += 1
+            if too and tok.startswith(FAST_LITERAL):
+                out[row, CUE_NAMES.index("too_fast")] += 1
+            elif (too and tok.startswith(SLOW_LITERAL)) or (
+                name == "slow" and i + 1 < len(tokens) and tokens[i + 1] in OTHERS
+            ):
+                out[row, CUE_NAMES.index("too_slow")] += 1
             elif i in negated:
                 out[row, CUE_NAMES.index(f"not_{name}")] += 1
             else:

@@ -38,8 +38,8 @@ class SimConfig:
         gains: controller gains.
         weight_scaling: how the path QP's weights depend on speed.
         stop_when_done: end the run before ``scenario.duration`` once every other vehicle is more
-            than ``done_gap`` behind the ego and the ego has kept its lane centre (within 0.1 m)
-            for ``done_hold`` seconds with no change pending.
+            than ``done_gap`` behind the ego and the ego has kept the rightmost lane's centre (within
+            0.1 m) for ``done_hold`` seconds with no change pending.
     """
 
     control_dt: float = 0.01
@@ -132,7 +132,8 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
             if new.ok:
                 plan = new
             if cfg.stop_when_done:
-                settled = not decision.changing and abs(l - road.lane_center(lane)) < 0.1
+                # done means kept right again: settled in the rightmost lane with no change pending
+                settled = not decision.changing and lane == 0 and abs(l - road.lane_center(lane)) < 0.1
                 settled_since = (settled_since if settled_since is not None else t) if settled else None
                 passed = all(o.s + o.length / 2 < s - cfg.done_gap for o in others)
                 if passed and settled_since is not None and t - settled_since >= cfg.done_hold:

@@ -1,0 +1,100 @@
+"""Accuracy per evaluation set, in the shape of the paper's accuracy table, plus confusion matrices."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from lcpersona.rag.classifier import Interpretation
+from lcpersona.rag.dataset import Command
+
+__all__ = ["STYLES", "EvalRow", "evaluate_set", "format_table", "write_results"]
+
+STYLES = ("aggressive", "normal", "conservative")
+
+
+@dataclass(frozen=True, eq=False)
+class EvalRow:
+    """One (set, backend, mode) cell: accuracy [%], level accuracy [%] where the set gives a level,
+    the confusion matrix (rows: true style, columns: predicted), fallbacks and mean latency [ms]."""
+
+    set: str
+    backend: str
+    mode: str
+    n: int
+    accuracy: float
+    level_accuracy: float
+    confusion: pd.DataFrame
+    fallbacks: int
+    latency_ms: float
+
+
+def evaluate_set(
+    name: str,
+    items: Sequence[Command],
+    classify: Callable[[list[str]], list[Interpretation]],
+    *,
+    backend: str,
+    mode: str,
+) -> EvalRow:
+    t0 = time.perf_counter()
+    res = classify([c.text for c in items])
+    wall = (time.perf_counter() - t0) * 1e3 / max(len(items), 1)
+    truth = [c.style for c in items]
+    pred = [r.style for r in res]
+    counts = np.zeros((3, 3), dtype=int)
+    for t, p in zip(truth, pred, strict=True):
+        counts[STYLES.index(t), STYLES.index(p)] += 1
+    conf = pd.DataFrame(counts, index=pd.Index(STYLES, name="true"), columns=pd.Index(STYLES, name="predicted"))
+    with_level = [(c, r) for c, r in zip(items, res, strict=True) if c.level]
+    lvl = 100.0 * float(np.mean([r.level == c.level for c, r in with_level])) if with_level else float("nan")
+    return EvalRow(
+        set=name, backend=backend, mode=mode, n=len(items),
+        accuracy=100.0 * float(np.mean([t == p for t, p in zip(truth, pred, strict=True)])),
+        level_accuracy=lvl, confusion=conf, fallbacks=sum(1 for r in res if r.fallback_from), latency_ms=wall,
+    )  # fmt: skip
+
+
+def format_table(rows: Sequence[EvalRow]) -> str:
+    """Set | Backend | Zero-shot | RAG | Gain, like the paper's Table."""
+    cells: dict[tuple[str, str], dict[str, float]] = {}
+    for r in rows:
+        cells.setdefault((r.set, r.backend), {})[r.mode] = r.accuracy
+    lines = [f"{'Set':<10} {'Backend':<44} {'Zero-shot':>9} {'RAG':>7} {'Gain':>6}"]
+    for (s, b), m in cells.items():
+        zs, rag = m.get("zero-shot"), m.get("rag")
+        gain = f"{rag - zs:+.1f}" if zs is not None and rag is not None else ""
+        zs_s = f"{zs:.1f}%" if zs is not None else "-"
+        rag_s = f"{rag:.1f}%" if rag is not None else "-"
+        lines.append(f"{s:<10} {b[:44]:<44} {zs_s:>9} {rag_s:>7} {gain:>6}")
+    return "\n".join(lines)
+
+
+def write_results(rows: Sequence[EvalRow], out: str | Path) -> Path:
+    """eval.csv (one row per cell) and confusion_<set>_<mode>_<n>.csv per cell."""
+    d = Path(out)
+    d.mkdir(parents=True, exist_ok=True)
+    table = pd.DataFrame(
+        [
+            {
+                "set": r.set,
+                "backend": r.backend,
+                "mode": r.mode,
+                "n": r.n,
+                "accuracy": round(r.accuracy, 2),
+                "level_accuracy": round(r.level_accuracy, 2),
+                "fallbacks": r.fallbacks,
+                "latency_ms": round(r.latency_ms, 2),
+            }
+            for r in rows
+        ]
+    )
+    table.to_csv(d / "eval.csv", index=False)
+    for i, r in enumerate(rows):
+        r.confusion.to_csv(d / f"confusion_{r.set}_{r.mode}_{i}.csv")
+    return d / "eval.csv"

@@ -1,0 +1,115 @@
+"""Interpretation by an LLM: retrieve the top-k examples, build the RAG (or zero-shot) prompt,
+ask for schema-constrained JSON, parse it with one repair retry."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+
+from lcpersona.errors import LLMError, RagError
+from lcpersona.rag.backends import ChatBackend
+from lcpersona.rag.classifier import EmbeddedClassifier, Interpretation
+from lcpersona.rag.index import RagIndex
+from lcpersona.rag.prompts import ANSWER_SCHEMA, build_messages, parse_answer, repair_messages
+
+__all__ = ["MODES", "LLMClassifier"]
+
+MODES = ("rag", "zero-shot")
+
+
+class LLMClassifier:
+    """Classifies commands with ``backend``.
+
+    Args:
+        backend: an OpenAI-compatible or Ollama backend.
+        index: the RAG index (its embedder encodes the command); needed for ``mode="rag"``.
+        mode: "rag" (top-k examples in the prompt) or "zero-shot".
+        k: examples per prompt (3, as in the paper).
+        fallback: answer with this classifier when the backend fails (the answer says so);
+            None (default) raises the :class:`LLMError` instead.
+        concurrency: parallel requests in :meth:`classify_batch`.
+        use_schema: ask for schema-constrained output.
+    """
+
+    def __init__(
+        self,
+        backend: ChatBackend,
+        *,
+        index: RagIndex | None = None,
+        mode: str = "rag",
+        k: int = 3,
+        fallback: EmbeddedClassifier | None = None,
+        concurrency: int = 4,
+        use_schema: bool = True,
+    ) -> None:
+        if mode not in MODES:
+            raise RagError(f"Unknown mode {mode!r}; allowed: {', '.join(MODES)}.")
+        if mode == "rag" and index is None:
+            raise RagError("mode 'rag' needs the RAG index.")
+        if concurrency < 1:
+            raise RagError(
+                f"The 'concurrency' parameter must be an int in the range [1, inf). Got {concurrency} instead."
+            )
+        self.backend = backend
+        self.index = index
+        self.mode = mode
+        self.k = k
+        self.fallback = fallback
+        self.concurrency = concurrency
+        self.use_schema = use_schema
+
+    def classify(self, text: str) -> Interpretation:
+        if not text or not text.strip():
+            raise RagError('The command is empty; give a sentence such as "I\'m late for my flight".')
+        t0 = time.perf_counter()
+        hits = []
+        if self.mode == "rag" and self.index is not None:
+            hits = self.index.retrieve(self.index.embedder.encode([text])[0], self.k)
+        messages = build_messages(text, hits if self.mode == "rag" else None)
+        schema = ANSWER_SCHEMA if self.use_schema else None
+        try:
+            raw = self.backend.chat(messages, schema=schema)
+            try:
+                ans = parse_answer(raw)
+            except RagError as first:
+                raw2 = self.backend.chat(repair_messages(messages, raw, str(first)), schema=schema)
+                try:
+                    ans = parse_answer(raw2)
+                except RagError as second:
+                    raise LLMError(
+                        f"{self.backend.id}: unusable answer after one repair ({second})",
+                        backend=self.backend.id,
+                        cause=f"non-JSON answer: {second}",
+                    ) from None
+        except LLMError as exc:
+            if self.fallback is None:
+                raise
+            alt = self.fallback.classify(text)
+            return Interpretation(
+                text=alt.text, style=alt.style, level=alt.level, confidence=alt.confidence,
+                rationale=alt.rationale, backend=alt.backend, retrieved=alt.retrieved,
+                latency_ms=(time.perf_counter() - t0) * 1e3, fallback_from=self.backend.id, error=str(exc),
+                probabilities=alt.probabilities,
+            )  # fmt: skip
+        return Interpretation(
+            text=text,
+            style=ans.style,
+            level=ans.level,
+            confidence=ans.confidence,
+            rationale=ans.rationale,
+            backend=f"{self.backend.id} ({self.mode})",
+            retrieved=tuple((h.command.text, h.command.style, h.command.level, h.score) for h in hits),
+            latency_ms=(time.perf_counter() - t0) * 1e3,
+        )
+
+    def close(self) -> None:
+        """Close the backend's connections (when it has any)."""
+        close = getattr(self.backend, "close", None)
+        if callable(close):
+            close()
+
+    def classify_batch(self, texts: Sequence[str]) -> list[Interpretation]:
+        """In input order, at most ``concurrency`` requests in flight."""
+        with ThreadPoolExecutor(max_workers=self.concurrency) as pool:
+            return list(pool.map(self.classify, texts))

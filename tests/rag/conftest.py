@@ -1,0 +1,19 @@
+"""Shared, expensive fixtures of the RAG tests (the MiniLM model loads once per session)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from lcpersona.rag.classifier import EmbeddedClassifier
+
+
+@pytest.fixture(scope="session")
+def index_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("rag-index")
+
+
+@pytest.fixture(scope="session")
+def embedded(index_dir: Path) -> EmbeddedClassifier:
+    return EmbeddedClassifier(cache_dir=str(index_dir))
