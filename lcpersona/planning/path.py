@@ -27,14 +27,10 @@ from lcpersona.errors import PlanningError
 from lcpersona.params import StyleParams
 from lcpersona.planning.qp import (
     APOLLO_PATH_SETTINGS,
-    APOLLO_SCALE,
     PATH_SETTINGS,
-    UNIT_SCALE,
-    OsqpSettings,
-    PiecewiseJerkQP,
-    PiecewiseJerkSolution,
     PiecewiseJerkSpec,
     QPStatus,
+    QPWorkspaces,
 )
 from lcpersona.vehicle import DEFAULT_VEHICLE, VehicleParams
 
@@ -153,7 +149,7 @@ class PathPlan:
         return self.status.ok
 
 
-class PathOptimizer:
+class PathOptimizer(QPWorkspaces):
     """Keeps one OSQP workspace per horizon shape and re-solves with update + warm start.
 
     Args:
@@ -163,20 +159,8 @@ class PathOptimizer:
         scale: block scale factors of (l, l', l'') (unit by default; Apollo: 1, 10, 100).
     """
 
-    def __init__(
-        self,
-        *,
-        exact_jerk: bool = True,
-        settings: OsqpSettings = PATH_SETTINGS,
-        warm_start: bool = True,
-        scale: tuple[float, float, float] = UNIT_SCALE,
-    ) -> None:
-        self.exact_jerk = exact_jerk
-        self.settings = settings
-        self.warm_start = warm_start
-        self.scale = scale
-        self._qps: dict[tuple[int, float], PiecewiseJerkQP] = {}
-        self.last_solution: PiecewiseJerkSolution | None = None
+    DEFAULT_SETTINGS = PATH_SETTINGS
+    APOLLO_SETTINGS = APOLLO_PATH_SETTINGS
 
     def spec(self, problem: PathProblem, params: StyleParams) -> PiecewiseJerkSpec:
         n = problem.n
@@ -199,20 +183,6 @@ class PathOptimizer:
             w_dddx=params.w_dddl * f_dddl,
         )
 
-    @classmethod
-    def apollo(cls, *, exact_jerk: bool = False) -> PathOptimizer:
-        """Apollo as shipped: its OSQP settings, its 1/10/100 block scaling, a fresh workspace
-        every call and (by default) its as-shipped jerk cost."""
-        return cls(exact_jerk=exact_jerk, settings=APOLLO_PATH_SETTINGS, warm_start=False, scale=APOLLO_SCALE)
-
-    def qp(self, n: int, ds: float) -> PiecewiseJerkQP:
-        key = (n, round(ds, 9))
-        qp = self._qps.get(key)
-        if qp is None:
-            qp = PiecewiseJerkQP(n, ds, exact_jerk=self.exact_jerk, settings=self.settings, scale=self.scale)
-            self._qps[key] = qp
-        return qp
-
     def plan(self, problem: PathProblem, params: StyleParams, *, shift: int = 0) -> PathPlan:
         """Solve ``problem`` with the style ``params``; ``shift`` as in :meth:`PiecewiseJerkQP.solve`."""
         if problem.ds <= 0 or problem.length <= 0 or not math.isfinite(problem.speed):
@@ -221,8 +191,7 @@ class PathOptimizer:
                 f"length={problem.length}, speed={problem.speed}."
             )
         spec = self.spec(problem, params)
-        sol = self.qp(problem.n, problem.ds).solve(spec, warm_start=self.warm_start, shift=shift)
-        self.last_solution = sol
+        sol = self._solve(spec, problem.ds, shift)
         return PathPlan(
             status=sol.status,
             s=problem.s,

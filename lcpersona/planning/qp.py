@@ -33,7 +33,7 @@ import math
 import time
 from dataclasses import dataclass
 from enum import Enum
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 import numpy.typing as npt
@@ -54,6 +54,7 @@ __all__ = [
     "PiecewiseJerkSolution",
     "PiecewiseJerkSpec",
     "QPStatus",
+    "QPWorkspaces",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -558,3 +559,53 @@ class PiecewiseJerkQP:
         y = np.concatenate([x, dx, ddx]) * self.scale
         Pfull = P + sp.triu(P, k=1).T
         return float(0.5 * y @ (Pfull @ y) + q @ y + const)
+
+
+class QPWorkspaces:
+    """One :class:`PiecewiseJerkQP` per problem shape (knots, step), made on first use: the shared
+    core of the speed and path optimizers.
+
+    Args:
+        exact_jerk: exact jerk cost (default) or Apollo's as-shipped cost.
+        settings: OSQP settings (each optimizer has its own default; Apollo's via ``apollo()``).
+        warm_start: reuse the workspace between calls (False = set up every call, as Apollo).
+        scale: block scale factors (unit by default; Apollo: 1, 10, 100).
+    """
+
+    #: Settings of a subclass's default and of Apollo as shipped.
+    DEFAULT_SETTINGS: OsqpSettings = APOLLO_SPEED_SETTINGS
+    APOLLO_SETTINGS: OsqpSettings = APOLLO_SPEED_SETTINGS
+
+    def __init__(
+        self,
+        *,
+        exact_jerk: bool = True,
+        settings: OsqpSettings | None = None,
+        warm_start: bool = True,
+        scale: tuple[float, float, float] = UNIT_SCALE,
+    ) -> None:
+        self.exact_jerk = exact_jerk
+        self.settings = settings if settings is not None else self.DEFAULT_SETTINGS
+        self.warm_start = warm_start
+        self.scale = scale
+        self._qps: dict[tuple[int, float], PiecewiseJerkQP] = {}
+        self.last_solution: PiecewiseJerkSolution | None = None
+
+    @classmethod
+    def apollo(cls, *, exact_jerk: bool = False) -> Self:
+        """Apollo as shipped: its OSQP settings, its 1/10/100 block scaling, a fresh workspace
+        every call and (by default) its as-shipped jerk cost."""
+        return cls(exact_jerk=exact_jerk, settings=cls.APOLLO_SETTINGS, warm_start=False, scale=APOLLO_SCALE)
+
+    def qp(self, n: int, step: float) -> PiecewiseJerkQP:
+        key = (n, round(step, 9))
+        qp = self._qps.get(key)
+        if qp is None:
+            qp = PiecewiseJerkQP(n, step, exact_jerk=self.exact_jerk, settings=self.settings, scale=self.scale)
+            self._qps[key] = qp
+        return qp
+
+    def _solve(self, spec: PiecewiseJerkSpec, step: float, shift: int) -> PiecewiseJerkSolution:
+        sol = self.qp(spec.n, step).solve(spec, warm_start=self.warm_start, shift=shift)
+        self.last_solution = sol
+        return sol

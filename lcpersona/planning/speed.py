@@ -17,15 +17,11 @@ import numpy.typing as npt
 from lcpersona.errors import PlanningError
 from lcpersona.params import StyleParams
 from lcpersona.planning.qp import (
-    APOLLO_SCALE,
     APOLLO_SPEED_SETTINGS,
     SPEED_SETTINGS,
-    UNIT_SCALE,
-    OsqpSettings,
-    PiecewiseJerkQP,
-    PiecewiseJerkSolution,
     PiecewiseJerkSpec,
     QPStatus,
+    QPWorkspaces,
 )
 
 __all__ = ["SpeedOptimizer", "SpeedPlan", "SpeedProblem", "plan_speed"]
@@ -94,7 +90,7 @@ class SpeedPlan:
         return self.status.ok
 
 
-class SpeedOptimizer:
+class SpeedOptimizer(QPWorkspaces):
     """Keeps one OSQP workspace per horizon shape and re-solves with update + warm start.
 
     Args:
@@ -104,20 +100,8 @@ class SpeedOptimizer:
         warm_start: reuse the workspace between calls (False = set up every call, as Apollo).
     """
 
-    def __init__(
-        self,
-        *,
-        exact_jerk: bool = True,
-        settings: OsqpSettings = SPEED_SETTINGS,
-        warm_start: bool = True,
-        scale: tuple[float, float, float] = UNIT_SCALE,
-    ) -> None:
-        self.exact_jerk = exact_jerk
-        self.settings = settings
-        self.warm_start = warm_start
-        self.scale = scale
-        self._qps: dict[tuple[int, float], PiecewiseJerkQP] = {}
-        self.last_solution: PiecewiseJerkSolution | None = None
+    DEFAULT_SETTINGS = SPEED_SETTINGS
+    APOLLO_SETTINGS = APOLLO_SPEED_SETTINGS
 
     def spec(self, problem: SpeedProblem, params: StyleParams) -> PiecewiseJerkSpec:
         """The generic problem for ``problem`` under ``params``."""
@@ -150,27 +134,12 @@ class SpeedOptimizer:
             w_dddx=params.w_j,
         )
 
-    @classmethod
-    def apollo(cls, *, exact_jerk: bool = False) -> SpeedOptimizer:
-        """Apollo as shipped: its OSQP settings, its 1/10/100 block scaling, a fresh workspace
-        every call and (by default) its as-shipped jerk cost."""
-        return cls(exact_jerk=exact_jerk, settings=APOLLO_SPEED_SETTINGS, warm_start=False, scale=APOLLO_SCALE)
-
-    def qp(self, n: int, dt: float) -> PiecewiseJerkQP:
-        key = (n, round(dt, 9))
-        qp = self._qps.get(key)
-        if qp is None:
-            qp = PiecewiseJerkQP(n, dt, exact_jerk=self.exact_jerk, settings=self.settings, scale=self.scale)
-            self._qps[key] = qp
-        return qp
-
     def plan(self, problem: SpeedProblem, params: StyleParams, *, shift: int = 0) -> SpeedPlan:
         """Solve ``problem`` with the style ``params``; ``shift`` as in :meth:`PiecewiseJerkQP.solve`."""
         if problem.dt <= 0 or problem.horizon <= 0:
             raise PlanningError(f"dt and horizon must be > 0; got dt={problem.dt}, horizon={problem.horizon}.")
         spec = self.spec(problem, params)
-        sol = self.qp(problem.n, problem.dt).solve(spec, warm_start=self.warm_start, shift=shift)
-        self.last_solution = sol
+        sol = self._solve(spec, problem.dt, shift)
         return SpeedPlan(
             status=sol.status,
             t=problem.t,
