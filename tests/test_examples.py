@@ -40,3 +40,18 @@ def test_compare_styles_example_orders_the_styles() -> None:
         mean_ay[style] = sum(float(r[3]) for r in mine) / 3
     assert mean_t["aggressive"] < mean_t["normal"] < mean_t["conservative"]
     assert mean_ay["aggressive"] > mean_ay["normal"] > mean_ay["conservative"]
+
+
+def test_command_to_lane_change_example(tmp_path: Path) -> None:
+    import os
+
+    env = {**os.environ, "LCPERSONA_CACHE": str(tmp_path)}
+    res = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "command_to_lane_change.py"), "My baby is asleep in the back"],
+        capture_output=True, text=True, timeout=300, check=False, env=env,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    head, tail = res.stdout.strip().splitlines()[-2:]
+    fields = dict(kv.split("=") for kv in (head + " " + tail).split())
+    assert fields["style"] == "conservative" and fields["valid"] == "True"
+    assert int(fields["lane_changes"]) >= 2 and float(fields["T_lc_mean"]) > 4.0

@@ -183,15 +183,16 @@ class PathOptimizer(QPWorkspaces):
             w_dddx=params.w_dddl * f_dddl,
         )
 
-    def plan(self, problem: PathProblem, params: StyleParams, *, shift: int = 0) -> PathPlan:
-        """Solve ``problem`` with the style ``params``; ``shift`` as in :meth:`PiecewiseJerkQP.solve`."""
+    def plan(self, problem: PathProblem, params: StyleParams, *, shift: int = 0, l_offset: float = 0.0) -> PathPlan:
+        """Solve ``problem`` with the style ``params``; ``shift`` and ``l_offset`` (the change of
+        frame since the last solve, e.g. a new target lane) as in :meth:`PiecewiseJerkQP.solve`."""
         if problem.ds <= 0 or problem.length <= 0 or not math.isfinite(problem.speed):
             raise PlanningError(
                 f"ds and length must be > 0 and speed finite; got ds={problem.ds}, "
                 f"length={problem.length}, speed={problem.speed}."
             )
         spec = self.spec(problem, params)
-        sol = self._solve(spec, problem.ds, shift)
+        sol = self._solve(spec, problem.ds, shift, l_offset)
         return PathPlan(
             status=sol.status,
             s=problem.s,

@@ -451,8 +451,9 @@ class PiecewiseJerkQP:
         return ""
 
     # --------------------------------------------------------------------- solve
-    def _shifted(self, shift: int) -> tuple[FloatArray, FloatArray] | None:
-        """The previous primal/dual solution advanced by ``shift`` knots (receding horizon)."""
+    def _shifted(self, shift: int, x_offset: float = 0.0) -> tuple[FloatArray, FloatArray] | None:
+        """The previous primal/dual solution advanced by ``shift`` knots (receding horizon), with
+        ``x_offset`` added to x (a new frame, e.g. the lateral offset of another lane)."""
         if self._last is None:
             return None
         y, dual = self._last
@@ -465,17 +466,22 @@ class PiecewiseJerkQP:
             return out
 
         ys = np.concatenate([adv(y[b * n : (b + 1) * n]) for b in range(3)])
+        if x_offset:
+            ys[:n] += x_offset * self.scale[0]
         m = n - 1
         parts = [adv(dual[b * n : (b + 1) * n]) for b in range(3)]
         parts += [adv(dual[3 * n + b * m : 3 * n + (b + 1) * m]) for b in range(3)]
         parts.append(dual[3 * n + 3 * m :])
         return ys, np.concatenate(parts)
 
-    def solve(self, spec: PiecewiseJerkSpec, *, warm_start: bool = True, shift: int = 0) -> PiecewiseJerkSolution:
+    def solve(
+        self, spec: PiecewiseJerkSpec, *, warm_start: bool = True, shift: int = 0, x_offset: float = 0.0
+    ) -> PiecewiseJerkSolution:
         """Solve ``spec``. ``warm_start=False`` sets up a fresh workspace (Apollo's way).
 
         ``shift`` (knots) warm-starts from the previous solution advanced by that many knots,
         which is where a receding-horizon re-plan starts; 0 warm-starts from it as it is.
+        ``x_offset`` moves that start to a new frame (x_new = x_old + x_offset).
         Never raises for an infeasible or unsolved QP: that is a status on the result.
         """
         if spec.n != self.n:
@@ -502,7 +508,7 @@ class PiecewiseJerkQP:
                 solver.update(q=q, l=lo, u=hi)
             else:
                 solver.update(q=q, l=lo, u=hi, Px=Px)
-            start = self._shifted(shift) if shift > 0 else None
+            start = self._shifted(shift, x_offset) if (shift > 0 or x_offset) else None
             if start is not None:
                 solver.warm_start(x=start[0], y=start[1])
         if warm_start:
@@ -605,7 +611,7 @@ class QPWorkspaces:
             self._qps[key] = qp
         return qp
 
-    def _solve(self, spec: PiecewiseJerkSpec, step: float, shift: int) -> PiecewiseJerkSolution:
-        sol = self.qp(spec.n, step).solve(spec, warm_start=self.warm_start, shift=shift)
+    def _solve(self, spec: PiecewiseJerkSpec, step: float, shift: int, x_offset: float = 0.0) -> PiecewiseJerkSolution:
+        sol = self.qp(spec.n, step).solve(spec, warm_start=self.warm_start, shift=shift, x_offset=x_offset)
         self.last_solution = sol
         return sol

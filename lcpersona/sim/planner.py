@@ -120,7 +120,9 @@ class Planner:
         lo, hi = lane_change_corridor(
             lo_lane - center, hi_lane - center, car_width=self.vehicle.width, l_adc=l_rel, delta_adc=params.delta_adc
         )
-        shift = round(max(start.v, 0.0) * period / 0.5) if self._last_lane == lane else 0
+        shift = round(max(start.v, 0.0) * period / 0.5)
+        # a new target lane is a new frame: move the warm start into it
+        l_offset = 0.0 if self._last_lane is None else road.lane_center(self._last_lane) - center
         # The speed that scales the lateral weights, on a 0.5 m/s grid: the weights (and so OSQP's
         # KKT factorisation) change only when the speed moves to another grid value.
         weight_speed = max(round(start.v / SPEED_GRID) * SPEED_GRID, 1.0)
@@ -132,6 +134,7 @@ class Planner:
             ),
             params,
             shift=shift,
+            l_offset=l_offset,
         )  # fmt: skip
         self.path_time += path.solve_time
         if not path.ok:
