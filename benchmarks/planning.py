@@ -1,6 +1,7 @@
 """Planning benchmark: median wall time per solve of the speed QP (71 knots) and the path QP
 (35 m/s: 8 s x 35 m/s at 0.5 m = 561 knots), cold (a fresh OSQP workspace every cycle, as Apollo)
-vs warm (update + warm start from the shifted last solution), Apollo as shipped (its settings and
+vs warm (update + warm start from the last solution advanced by one cycle, as the simulator
+re-plans; ``*_plain``: from the last solution as it is), Apollo as shipped (its settings and
 1/10/100 scaling, set up every cycle), and the speed QP written in cvxpy the way a Python user
 would (re-built every cycle). All variants run interleaved in one process, so the ratios compare like
 with like on a noisy machine.
@@ -92,7 +93,17 @@ def run(cycles: int) -> dict[str, float]:
     warm_speed, warm_path = SpeedOptimizer(), PathOptimizer()
     cold_speed, cold_path = SpeedOptimizer(warm_start=False), PathOptimizer(warm_start=False)
     apollo_speed, apollo_path = SpeedOptimizer.apollo(exact_jerk=True), PathOptimizer.apollo(exact_jerk=True)
-    names = ("speed_warm", "speed_cold", "path_warm", "path_cold", "speed_apollo", "path_apollo", "cvxpy")
+    plain_speed = SpeedOptimizer()  # warm start from the last solution as it is (no shift)
+    names = (
+        "speed_warm",
+        "speed_plain",
+        "speed_cold",
+        "path_warm",
+        "path_cold",
+        "speed_apollo",
+        "path_apollo",
+        "cvxpy",
+    )
     times: dict[str, list[float]] = {k: [] for k in names}
     cvxpy_speed(speed_problem((0.0, V, 0.0), 0))  # import and first build, untimed
     s_state = (0.0, V, 0.0)
@@ -105,6 +116,7 @@ def run(cycles: int) -> dict[str, float]:
         t_pc, _ = timed(partial(cold_path.plan, pp, PARAMS))
         if not (sw.ok and pw.ok):
             raise SystemExit(f"cycle {k}: speed {sw.status.value}, path {pw.status.value}")
+        times["speed_plain"].append(timed(partial(plain_speed.plan, sp_, PARAMS))[0])
         times["speed_apollo"].append(timed(partial(apollo_speed.plan, sp_, PARAMS))[0])
         times["path_apollo"].append(timed(partial(apollo_path.plan, pp, PARAMS))[0])
         times["speed_warm"].append(t_sw)
@@ -131,6 +143,8 @@ def run(cycles: int) -> dict[str, float]:
         "apollo_vs_ours": round((med["speed_apollo"] + med["path_apollo"]) / statistics.median(cycle_warm), 3),
         "cvxpy_ms": round(med["cvxpy"], 4),
         "cvxpy_vs_ours": round(med["cvxpy"] / med["speed_warm"], 2),
+        "speed_ms_warm_plain": round(med["speed_plain"], 4),
+        "cvxpy_vs_ours_plain": round(med["cvxpy"] / med["speed_plain"], 2),
         "cycles": cycles,
     }
 
