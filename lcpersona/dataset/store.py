@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import sqlite3
-from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -87,10 +86,6 @@ class SampleStore:
         placeholders = ", ".join("?" for _ in COLUMNS)
         with self._db:
             self._db.execute(f"INSERT OR REPLACE INTO samples ({', '.join(COLUMNS)}) VALUES ({placeholders})", values)
-
-    def add_many(self, rows: Iterable[dict[str, Any]]) -> None:
-        for r in rows:
-            self.add(r)
 
     def frame(self) -> pd.DataFrame:
         """All samples, ordered by id."""
