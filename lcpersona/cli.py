@@ -136,7 +136,9 @@ def drive(
 ) -> None:
     """Drive the scenario with one parameter set and report the lane-change KPIs.
 
-    With --command, the command is interpreted first and its (style, level) picks the row."""
+    With --command, the command is interpreted first and its (style, level) picks the row of
+    --table (default then: the derived table, whose levels follow L3 = strongest like the
+    interpreter's)."""
     from pathlib import Path
 
     from lcpersona.params import PAPER_TABLE, Level, Style, StyleParams, StyleTable
@@ -152,6 +154,9 @@ def drive(
         finally:
             _close(clf)
         style, level = interpretation.style, interpretation.level
+        # the interpreter's levels follow L3 = strongest, as the derived table does (the paper's
+        # printed table orders its aggressive rows the other way)
+        table = table or "derived"
     st, lv = Style.parse(style), Level.parse(level)
     p = StyleParams.load(params) if params else (StyleTable.load(table) if table else PAPER_TABLE)[st, lv]
     sc = load_scenario(scenario) if scenario else DEFAULT_SCENARIO
@@ -161,6 +166,7 @@ def drive(
     data = {
         "style": st.value,
         "level": lv.value,
+        "table": (table or "paper") if not params else None,
         "params": p.to_dict(),
         "scenario": sc.name,
         "valid": rep.valid,

@@ -105,3 +105,7 @@ def test_drive_with_a_command(env: dict[str, str]) -> None:
     out = json.loads(res.output.strip().splitlines()[-1])
     assert out["interpretation"]["style"] == "conservative" and out["style"] == "conservative"
     assert out["valid"] and len(out["lane_changes"]) >= 2
+    assert out["table"] == "derived"
+    urgent = runner.invoke(app, ["drive", "--command", "I'm late for my flight", "--json"], env=env)
+    fast = json.loads(urgent.output.strip().splitlines()[-1])
+    assert fast["style"] == "aggressive" and fast["summary"]["T_lc_mean"] < out["summary"]["T_lc_mean"]
