@@ -93,32 +93,41 @@ def _err(source: str, field_name: str, what: str, got: Any) -> ScenarioError:
     return ScenarioError(f"{source}: '{field_name}' must be {what}. Got {got!r} instead.")
 
 
-def _num(
-    data: dict[str, Any], key: str, where: str, source: str, *, lo: float, hi: float, default: float | None = None
+def _value(
+    data: dict[str, Any],
+    key: str,
+    where: str,
+    source: str,
+    *,
+    lo: float,
+    hi: float,
+    default: float | None,
+    integer: bool,
 ) -> float:
+    """The field ``key`` of ``data`` (``default`` when absent), checked to be a number in [lo, hi]."""
     name = f"{where}.{key}" if where else key
     if key not in data:
         if default is None:
             raise ScenarioError(f"{source}: missing field '{name}'.")
         return default
     v = data[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not (lo <= v <= hi):
-        raise _err(source, name, f"a number in [{lo:g}, {hi:g}]", v)
-    return float(v)
+    kinds = (int,) if integer else (int, float)
+    if isinstance(v, bool) or not isinstance(v, kinds) or not math.isfinite(v) or not (lo <= v <= hi):
+        what = f"an integer in [{lo:g}, {hi:g}]" if integer else f"a number in [{lo:g}, {hi:g}]"
+        raise _err(source, name, what, v)
+    return v
+
+
+def _num(
+    data: dict[str, Any], key: str, where: str, source: str, *, lo: float, hi: float, default: float | None = None
+) -> float:
+    return float(_value(data, key, where, source, lo=lo, hi=hi, default=default, integer=False))
 
 
 def _int(
     data: dict[str, Any], key: str, where: str, source: str, *, lo: int, hi: int, default: int | None = None
 ) -> int:
-    name = f"{where}.{key}" if where else key
-    if key not in data:
-        if default is None:
-            raise ScenarioError(f"{source}: missing field '{name}'.")
-        return default
-    v = data[key]
-    if isinstance(v, bool) or not isinstance(v, int) or not (lo <= v <= hi):
-        raise _err(source, name, f"an integer in [{lo}, {hi}]", v)
-    return v
+    return int(_value(data, key, where, source, lo=lo, hi=hi, default=default, integer=True))
 
 
 def _keys(data: Any, allowed: set[str], where: str, source: str) -> dict[str, Any]:
