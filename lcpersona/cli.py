@@ -5,11 +5,14 @@ from __future__ import annotations
 import functools
 import json
 from collections.abc import Callable
-from typing import Annotated, Any, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 
 from lcpersona.errors import LcPersonaError
+
+if TYPE_CHECKING:
+    from lcpersona.demo import PlannedLaneChange
 
 app = typer.Typer(
     add_completion=False,
@@ -79,10 +82,7 @@ def plan(
     typer.echo(_format_plan(res))
 
 
-def _format_plan(res: object) -> str:
-    from lcpersona.demo import PlannedLaneChange
-
-    assert isinstance(res, PlannedLaneChange)
+def _format_plan(res: PlannedLaneChange) -> str:
     lines = [
         f"Planned lane change: {res.style.value} {res.level.value}  "
         f"(speed QP {res.speed_status} in {res.speed_ms:.2f} ms, path QP {res.path_status} in {res.path_ms:.2f} ms)",

@@ -28,6 +28,7 @@ FOLLOW_MIN_GAP = 5.0  # [m] hard gap to the car ahead (bumper to bumper)
 FOLLOW_HEADWAY = 1.0  # [s] time gap the reference keeps behind a car ahead
 LATERAL_MARGIN = 0.3  # [m] extra lateral clearance for an ST overlap
 SPEED_GRID = 0.5  # [m/s] resolution of the speed the path weights are evaluated at
+PATH_DS = 0.5  # [m] path knot spacing (Apollo's)
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,8 @@ class Planner:
         self.front_offset = vehicle.wheel_base / 2 + vehicle.length / 2  # rear axle -> front bumper [m]
         self.center_offset = vehicle.wheel_base / 2  # rear axle -> body centre [m]
         self._last_lane: int | None = None
+        # knot times of the speed QP (Apollo's 0.1 s over 7 s, SpeedProblem's defaults)
+        self._speed_t = SpeedProblem(s0=0.0, v0=0.0, v_cruise=cruise_speed).t
         self.speed_time = 0.0
         self.path_time = 0.0
         self.failures = 0
@@ -120,7 +123,7 @@ class Planner:
         lo, hi = lane_change_corridor(
             lo_lane - center, hi_lane - center, car_width=self.vehicle.width, l_adc=l_rel, delta_adc=params.delta_adc
         )
-        shift = round(max(start.v, 0.0) * period / 0.5)
+        shift = round(max(start.v, 0.0) * period / PATH_DS)
         # a new target lane is a new frame: move the warm start into it
         l_offset = 0.0 if self._last_lane is None else road.lane_center(self._last_lane) - center
         # The speed that scales the lateral weights, on a 0.5 m/s grid: the weights (and so OSQP's
@@ -129,7 +132,7 @@ class Planner:
         self._last_lane = lane
         path = self.path_opt.plan(
             PathProblem(
-                l0=l_rel, dl0=start.dl, ddl0=start.ddl, speed=weight_speed, length=self.path_length,
+                l0=l_rel, dl0=start.dl, ddl0=start.ddl, speed=weight_speed, length=self.path_length, ds=PATH_DS,
                 l_lower=lo, l_upper=hi, vehicle=self.vehicle, weight_scaling=self.weight_scaling,
             ),
             params,
@@ -143,8 +146,8 @@ class Planner:
         path_s = start.s + path.s
         path_l = path.l + center
 
-        tk = np.arange(71, dtype=np.float64) * 0.1
-        s_upper = np.full(71, np.inf)
+        tk = self._speed_t
+        s_upper = np.full(len(tk), np.inf)
         v_ref = min(self.cruise, self.speed_limit)
         s_ref = start.s + start.v * tk + 0.5 * (v_ref - start.v) * np.minimum(tk, 4.0) * tk / 4.0
         half_w = self.vehicle.width / 2
@@ -164,7 +167,7 @@ class Planner:
         s_ref = np.maximum.accumulate(np.maximum(s_ref, start.s))
         problem = SpeedProblem(
             s0=start.s, v0=start.v, a0=start.a, v_cruise=self.cruise, v_limit=self.speed_limit,
-            s_lower=np.full(71, start.s), s_upper=s_upper, s_ref=np.minimum(s_ref, s_upper),
+            s_lower=np.full(len(tk), start.s), s_upper=s_upper, s_ref=np.minimum(s_ref, s_upper),
         )  # fmt: skip
         speed = self.speed_opt.plan(problem, params, shift=1)
         self.speed_time += speed.solve_time

@@ -75,7 +75,11 @@ class SimResult:
     aborts: int
     qp_time: float
     wall_time: float
-    traffic_sizes: dict[str, tuple[float, float]]
+
+    @property
+    def traffic_sizes(self) -> dict[str, tuple[float, float]]:
+        """(length, width) [m] of every other vehicle, by name."""
+        return {t.name: (t.length, t.width) for t in self.scenario.traffic}
 
 
 def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config: SimConfig | None = None) -> SimResult:
@@ -174,7 +178,6 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
         aborts=decider.aborts,
         qp_time=planner.speed_time + planner.path_time,
         wall_time=time.perf_counter() - t_wall,
-        traffic_sizes={t.name: (t.length, t.width) for t in scenario.traffic},
     )
 
 
