@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import functools
 import json
+import math
+import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
@@ -24,18 +26,48 @@ app = typer.Typer(
 F = TypeVar("F", bound=Callable[..., Any])
 
 
-def command(fn: F) -> F:
-    """Register ``fn`` as a command; library errors become one line on stderr and exit code 2."""
+def _fail(message: str) -> typer.Exit:
+    """Print ``Error: message`` as one line on stderr; the exit (code 2) to raise."""
+    from lcpersona.files import mask_secrets
+
+    line = " ".join(mask_secrets(message).split())
+    typer.echo(f"Error: {line}", err=True)
+    return typer.Exit(code=2)
+
+
+def guarded(fn: F) -> F:
+    """``fn`` with every error a user can cause turned into one line on stderr and exit code 2:
+    library errors, and (as a safety net) file-system errors, undecodable text and exhaustion."""
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from lcpersona.files import describe_os_error
+
         try:
             return fn(*args, **kwargs)
         except LcPersonaError as exc:
-            typer.echo(f"Error: {exc}", err=True)
-            raise typer.Exit(code=2) from None
+            raise _fail(str(exc)) from None
+        except OSError as exc:
+            where = f"{exc.filename}: " if exc.filename else ""
+            raise _fail(f"{where}{describe_os_error(exc)}.") from None
+        except UnicodeError as exc:
+            raise _fail(f"input is not UTF-8 text ({exc}).") from None
+        except MemoryError:
+            raise _fail("out of memory; use a smaller design, horizon or input.") from None
 
-    app.command()(wrapper)
+    return wrapper  # type: ignore[return-value]
+
+
+def finite(value: float | None) -> float | None:
+    """Option callback: NaN and infinity pass Click's range checks; refuse them here."""
+    if value is not None and not math.isfinite(value):
+        raise typer.BadParameter(f"{value!r} is not a finite number.")
+    return value
+
+
+def command(fn: F) -> F:
+    """Register ``fn`` as a command of the main app (errors as in :func:`guarded`)."""
+    app.command()(guarded(fn))
     return fn
 
 
@@ -56,7 +88,7 @@ def presets(
 def plan(
     style: Annotated[str, typer.Option(help="aggressive, normal or conservative.")] = "normal",
     level: Annotated[str, typer.Option(help="L1, L2 or L3.")] = "L2",
-    speed: Annotated[float, typer.Option(min=1.0, max=60.0, help="Ego speed [m/s].")] = 35.0,
+    speed: Annotated[float, typer.Option(min=1.0, max=60.0, callback=finite, help="Ego speed [m/s].")] = 35.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Plan one lane change (speed QP + path QP) for a preset and print it."""
@@ -133,14 +165,16 @@ def drive(
     backend: Annotated[str, typer.Option(help="Interpreter for --command: embedded, openai or ollama.")] = "embedded",
     model: Annotated[str | None, typer.Option(help="Model for an LLM backend.")] = None,
     base_url: Annotated[str | None, typer.Option(help="Server URL for an LLM backend.")] = None,
+    fallback: Annotated[
+        bool, typer.Option("--fallback", help="With an LLM backend: use the embedded interpreter if the LLM fails.")
+    ] = False,
 ) -> None:
     """Drive the scenario with one parameter set and report the lane-change KPIs.
 
     With --command, the command is interpreted first and its (style, level) picks the row of
     --table (default then: the derived table, whose levels follow L3 = strongest like the
     interpreter's)."""
-    from pathlib import Path
-
+    from lcpersona.files import prepare_output_dir
     from lcpersona.params import PAPER_TABLE, Level, Style, StyleParams, StyleTable
     from lcpersona.sim.kpi import evaluate
     from lcpersona.sim.scenario import DEFAULT_SCENARIO, load_scenario
@@ -148,7 +182,7 @@ def drive(
 
     interpretation = None
     if command_text is not None:
-        clf = _interpreter(backend, "rag", model, base_url, 3, True, 30.0)
+        clf = _interpreter(backend, "rag", model, base_url, 3, fallback, 30.0)
         try:
             interpretation = clf.classify(command_text)
         finally:
@@ -160,6 +194,7 @@ def drive(
     st, lv = Style.parse(style), Level.parse(level)
     p = StyleParams.load(params) if params else (StyleTable.load(table) if table else PAPER_TABLE)[st, lv]
     sc = load_scenario(scenario) if scenario else DEFAULT_SCENARIO
+    out_dir = prepare_output_dir(out, what="output folder") if out else None
     result = simulate(p, sc)
     rep = evaluate(result)
     summary = {k: (None if v != v else round(v, 4)) for k, v in rep.summary.items()}
@@ -180,15 +215,14 @@ def drive(
         "wall_s": round(result.wall_time, 3),
         "qp_s": round(result.qp_time, 3),
     }
-    if out:
-        d = Path(out)
-        d.mkdir(parents=True, exist_ok=True)
+    if out_dir is not None:
+        from lcpersona.files import atomic_write_text
         from lcpersona.sim.plot import plot_run
 
-        result.trace.to_csv(d / "trace.csv", index=False)
-        (d / "summary.json").write_text(json.dumps(data, indent=2))
-        plot_run(result, rep, d / "figure.png", title=f"{st.value} {lv.value} on {sc.name}")
-        data["out"] = str(d)
+        data["out"] = str(out_dir)
+        atomic_write_text(out_dir / "trace.csv", result.trace.to_csv(index=False))
+        plot_run(result, rep, out_dir / "figure.png", title=f"{st.value} {lv.value} on {sc.name}")
+        atomic_write_text(out_dir / "summary.json", json.dumps(data, indent=2))  # last: the run is complete
     if as_json:
         typer.echo(json.dumps(data))
         return
@@ -197,6 +231,8 @@ def drive(
             f'"{interpretation.text}" -> {interpretation.style} {interpretation.level} '
             f"(confidence {interpretation.confidence:.2f}, {interpretation.backend})"
         )
+        if interpretation.fallback_from:
+            typer.echo(f"  (fell back from {interpretation.fallback_from}: {interpretation.error})")
     typer.echo(f"{st.value} {lv.value} on '{sc.name}': {'valid' if rep.valid else 'INVALID: ' + rep.invalid_reason}")
     typer.echo(f"  {len(rep.events)} lane changes; run {result.wall_time:.2f} s wall ({result.qp_time:.2f} s in OSQP)")
     for e in rep.events:
@@ -216,16 +252,21 @@ def drive(
 @command
 def sweep(
     out: Annotated[str, typer.Option(help="Output folder (samples.sqlite, tables, summary, figures).")] = "sweep-out",
-    n: Annotated[int, typer.Option(min=1, help="Samples of the space-filling design (the paper: 465).")] = 465,
+    n: Annotated[
+        int, typer.Option(min=1, max=1_000_000, help="Samples of the space-filling design (the paper: 465).")
+    ] = 465,
     seed: Annotated[int, typer.Option(min=0, help="Design seed.")] = 0,
     design: Annotated[str, typer.Option(help="space-filling, factorial, one-at-a-time or file.")] = "space-filling",
     design_file: Annotated[str | None, typer.Option(help="A .csv/.json design (with --design file).")] = None,
-    values: Annotated[int, typer.Option(min=1, help="Equally spaced values per parameter.")] = 5,
+    values: Annotated[int, typer.Option(min=1, max=1000, help="Equally spaced values per parameter.")] = 5,
     factors: Annotated[str, typer.Option(help="Comma-separated parameters of a factorial design.")] = "w_l,w_dl",
     workers: Annotated[int | None, typer.Option(min=1, help="Worker processes (default: all cores).")] = None,
     scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786.")] = None,
     dask_local: Annotated[bool, typer.Option("--dask-local", help="Run on a local Dask cluster.")] = False,
     resume: Annotated[bool, typer.Option("--resume", help="Finish a sweep this folder holds part of.")] = False,
+    stall_timeout: Annotated[
+        float, typer.Option(min=1.0, callback=finite, help="Give up when no sample finishes for this long [s].")
+    ] = 600.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Sweep the 12 parameters, cluster the behaviours into styles and rank their intensity."""
@@ -264,13 +305,14 @@ def sweep(
     try:
         stats = run_design(
             d, out, workers=workers, executor="dask" if (scheduler or dask_local) else "local",
-            scheduler=scheduler, resume=resume, progress=progress,
+            scheduler=scheduler, resume=resume, progress=progress, stall_timeout=stall_timeout,
         )  # fmt: skip
     except KeyboardInterrupt:
         bar.close()
         typer.echo(f"Interrupted: finished samples are stored in {out}/samples.sqlite; re-run with --resume.", err=True)
         raise typer.Exit(code=130) from None
-    bar.close()
+    finally:
+        bar.close()
     with SampleStore(Path(out) / "samples.sqlite") as store:
         frame = store.frame()
     try:
@@ -281,12 +323,22 @@ def sweep(
     summary = write_outputs(frame, analysis, out)
     summary["computed"] = stats.computed
     summary["skipped"] = stats.skipped
+    summary["pending"] = stats.pending
     summary["wall_s"] = round(stats.wall_s, 2)
     if as_json:
         typer.echo(json.dumps(summary))
-        return
-    typer.echo((Path(out) / "summary.txt").read_text().rstrip())
-    typer.echo(f"({stats.computed} computed, {stats.skipped} already stored, {stats.wall_s:.1f} s); outputs in {out}/")
+    else:
+        typer.echo((Path(out) / "summary.txt").read_text().rstrip())
+        typer.echo(
+            f"({stats.computed} computed, {stats.skipped} already stored, {stats.wall_s:.1f} s); outputs in {out}/"
+        )
+    if stats.pending:
+        typer.echo(
+            f"Warning: {stats.pending} sample(s) were interrupted {stats.retried} time(s) and are not stored; "
+            "re-run with --resume to finish them.",
+            err=True,
+        )
+        raise typer.Exit(code=1)
 
 
 def _interpreter(backend: str, mode: str, model: str | None, base_url: str | None, k: int, fallback: bool,
@@ -304,8 +356,8 @@ def _interpreter(backend: str, mode: str, model: str | None, base_url: str | Non
     from lcpersona.rag.backends import make_backend
     from lcpersona.rag.llm import LLMClassifier
 
+    chat = make_backend(backend, base_url=base_url, model=model, timeout=timeout)  # checks the URL first
     emb = EmbeddedClassifier(k=k)
-    chat = make_backend(backend, base_url=base_url, model=model, timeout=timeout)
     return LLMClassifier(chat, index=emb.index, mode=mode, k=k, fallback=emb if fallback else None)
 
 
@@ -321,12 +373,10 @@ def _read_commands(path: str) -> list[str]:
     from pathlib import Path
 
     from lcpersona.errors import RagError
+    from lcpersona.files import read_text
 
     p = Path(path)
-    try:
-        raw = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise RagError(f"{p}: cannot read ({exc.strerror}).") from None
+    raw = read_text(p, what="the command file", error=RagError)
     suffix = p.suffix.lower()
     if suffix == ".jsonl":
         out = []
@@ -334,7 +384,7 @@ def _read_commands(path: str) -> list[str]:
             if line.strip():
                 try:
                     obj = json.loads(line)
-                except json.JSONDecodeError:
+                except (json.JSONDecodeError, RecursionError):
                     raise RagError(f"{p} line {n}: not a JSON object.") from None
                 text = obj.get("text", obj.get("command")) if isinstance(obj, dict) else None
                 if not isinstance(text, str):
@@ -365,13 +415,18 @@ def classify(
     fallback: Annotated[
         bool, typer.Option("--fallback", help="Fall back to the embedded backend if the LLM fails.")
     ] = False,
-    timeout: Annotated[float, typer.Option(min=0.1, help="LLM request timeout [s].")] = 30.0,
+    timeout: Annotated[float, typer.Option(min=0.1, callback=finite, help="LLM request timeout [s].")] = 30.0,
     explain: Annotated[bool, typer.Option("--explain", help="Show the retrieved examples and scores.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Interpret a passenger's command as a driving style and level."""
     from lcpersona.errors import RagError
+    from lcpersona.files import check_output_file
 
+    if output and input is None:
+        raise RagError("--output needs --input FILE (a batch); a single command prints its answer.")
+    if output:
+        check_output_file(output)
     if input is None:
         if text is None or not text.strip():
             raise RagError('The command is empty; give a sentence such as "I\'m late for my flight".')
@@ -392,6 +447,8 @@ def classify(
                 typer.echo(f"  {sc:.3f}  {s:<12} {lv or '-':<3} {t}")
         return
     texts = _read_commands(input)
+    if not texts:
+        raise RagError(f"{input}: the command file holds no commands.")
     for n, t in enumerate(texts, start=1):
         if not t.strip():
             raise RagError(f"{input}: command {n} is empty.")
@@ -402,9 +459,9 @@ def classify(
         _close(clf)
     lines = [json.dumps(r.as_dict(explain=explain)) for r in results]
     if output:
-        from pathlib import Path
+        from lcpersona.files import atomic_write_text
 
-        Path(output).write_text("\n".join(lines) + "\n", encoding="utf-8")
+        atomic_write_text(output, "\n".join(lines) + "\n")
         typer.echo(f"{len(lines)} commands interpreted -> {output}")
     else:
         typer.echo("\n".join(lines))
@@ -421,16 +478,23 @@ def eval(
     ] = "explicit,mixed,implicit",
     limit: Annotated[int | None, typer.Option(min=1, help="Only the first N commands of each set.")] = None,
     out: Annotated[str, typer.Option(help="Folder for eval.csv and the confusion matrices.")] = "eval-out",
-    timeout: Annotated[float, typer.Option(min=0.1, help="LLM request timeout [s].")] = 60.0,
+    timeout: Annotated[float, typer.Option(min=0.1, callback=finite, help="LLM request timeout [s].")] = 60.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Accuracy on the evaluation sets, zero-shot vs RAG, like the paper's accuracy table."""
-    from lcpersona.rag.dataset import load_eval_set
+    from lcpersona.errors import RagError
+    from lcpersona.files import prepare_output_dir
+    from lcpersona.rag.dataset import EVAL_SETS, HOLDOUT, load_eval_set
     from lcpersona.rag.evaluate import evaluate_set, format_table, write_results
 
     rows = []
     mode_list = [m.strip() for m in modes.split(",") if m.strip()]
     set_list = [s_.strip() for s_ in sets.split(",") if s_.strip()]
+    if not mode_list:
+        raise RagError(f"--modes {modes!r} names no mode; allowed: zero-shot, rag.")
+    if not set_list:
+        raise RagError(f"--sets {sets!r} names no set; allowed: {', '.join((*EVAL_SETS, HOLDOUT))}.")
+    prepare_output_dir(out, what="evaluation output folder")
     for mode in mode_list:
         clf = _interpreter(backend, mode, model, base_url, 3, False, timeout)
         name = backend if backend == "embedded" else f"{backend}:{model or 'default'}"
@@ -455,14 +519,15 @@ app.add_typer(rag_app, name="rag")
 
 
 @rag_app.command("export")
+@guarded
 def rag_export(out: Annotated[str, typer.Option(help="Output .jsonl")] = "rag_dataset.jsonl") -> None:
     """Write the shipped RAG dataset (and nothing else) as JSONL."""
-    from pathlib import Path
-
+    from lcpersona.files import atomic_write_text, check_output_file
     from lcpersona.rag.dataset import load_rag_dataset
 
+    check_output_file(out)
     items = load_rag_dataset()
-    Path(out).write_text("\n".join(json.dumps(c.as_dict()) for c in items) + "\n", encoding="utf-8")
+    atomic_write_text(out, "\n".join(json.dumps(c.as_dict()) for c in items) + "\n")
     typer.echo(f"{len(items)} commands -> {out}")
 
 
@@ -479,6 +544,7 @@ def _agent(spec: str, timeout: float) -> Any:
 
 
 @rag_app.command("generate")
+@guarded
 def rag_generate(
     question_agent: Annotated[list[str], typer.Option(help="openai:MODEL@URL (repeat for several models).")],
     answer_agent: Annotated[str, typer.Option(help="openai:MODEL@URL")],
@@ -486,31 +552,65 @@ def rag_generate(
     n: Annotated[int, typer.Option(min=1, help="Configurations to generate.")] = 30,
     seed: Annotated[int, typer.Option(min=0)] = 0,
     out: Annotated[str, typer.Option(help="Output folder (accepted/ambiguous/rejected .jsonl).")] = "rag-generated",
-    timeout: Annotated[float, typer.Option(min=0.1)] = 120.0,
+    timeout: Annotated[float, typer.Option(min=0.1, callback=finite, help="LLM request timeout [s].")] = 120.0,
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
-    """Generate commands with question, answer and validation agents (resumable, de-duplicated)."""
-    try:
-        from lcpersona.rag.dataset import load_rag_dataset
-        from lcpersona.rag.embedder import default_embedder
-        from lcpersona.rag.generate import Generator, configurations
+    """Generate commands with question, answer and validation agents (resumable, de-duplicated).
 
-        gen = Generator([_agent(q, timeout) for q in question_agent], _agent(answer_agent, timeout),
-                        _agent(validation_agent, timeout), default_embedder(), existing=load_rag_dataset())  # fmt: skip
-        try:
-            counts = gen.run(configurations(n, seed=seed), out)
-        finally:
-            for agent in {id(a): a for a in [*gen.question_agents, gen.answer_agent, gen.validation_agent]}.values():
-                _close(agent)
-    except LcPersonaError as exc:
-        typer.echo(f"Error: {exc}", err=True)
-        raise typer.Exit(code=2) from None
+    Configurations whose agents failed stay pending (a re-run tries them again) and make the
+    exit code 1."""
+    from lcpersona.files import prepare_output_dir
+    from lcpersona.rag.dataset import load_rag_dataset
+    from lcpersona.rag.embedder import default_embedder
+    from lcpersona.rag.generate import Generator, configurations
+
+    prepare_output_dir(out, what="generation output folder")
+    agents = [_agent(q, timeout) for q in question_agent] + [_agent(answer_agent, timeout),
+                                                             _agent(validation_agent, timeout)]  # fmt: skip
+    try:
+        gen = Generator(agents[:-2], agents[-2], agents[-1], default_embedder(), existing=load_rag_dataset())
+        counts = gen.run(configurations(n, seed=seed), out)
+    finally:
+        for agent in {id(a): a for a in agents}.values():
+            _close(agent)
     typer.echo(json.dumps(counts) if as_json else ", ".join(f"{k}: {v}" for k, v in counts.items()) + f" -> {out}/")
+    if counts["failed"]:
+        typer.echo(
+            f"Error: {counts['failed']} of {n} configuration(s) failed (see {out}/failed.jsonl); "
+            "they stay pending: re-run the same command when the agents are reachable.",
+            err=True,
+        )
+        raise typer.Exit(code=1)
+
+
+def run(argv: list[str] | None = None) -> int:
+    """Run the CLI on ``argv`` (default: ``sys.argv[1:]``) and return the exit code. Usage errors
+    (unknown option, bad value) are one line on stderr, like every other error."""
+    try:  # recent Typer carries its own copy of Click
+        from typer._click import exceptions as click_exc
+    except ImportError:  # pragma: no cover - older Typer on Click
+        from click import exceptions as click_exc  # type: ignore[no-redef]
+
+    try:
+        rv = app(args=argv, standalone_mode=False, prog_name="lcpersona")
+    except click_exc.NoArgsIsHelpError as exc:
+        typer.echo(exc.format_message())  # the help, as Click's standalone mode shows it
+        return 0
+    except click_exc.ClickException as exc:
+        ctx = getattr(exc, "ctx", None)
+        hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+        message = " ".join(exc.format_message().split())
+        typer.echo(f"Error: {message}{hint}", err=True)
+        return exc.exit_code
+    except (KeyboardInterrupt, typer.Abort):
+        typer.echo("Interrupted.", err=True)
+        return 130
+    return rv if isinstance(rv, int) else 0
 
 
 def main() -> None:
     """Console-script entry point."""
-    app()
+    sys.exit(run())
 
 
 if __name__ == "__main__":

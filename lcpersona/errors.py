@@ -5,12 +5,14 @@
     LcPersonaError
      +-- ParameterError (also a ValueError)   bad StyleParams / StyleTable content
      +-- PlanningError                         a planner used wrongly (not an infeasible QP:
-     |                                         that is a status on the result)
+     |    |                                    that is a status on the result)
+     |    +-- SolverInterruptedError                a signal stopped OSQP: no result, retry the work
      +-- ScenarioError (also a ValueError)     bad scenario file or scenario content
      +-- SimulationError                       the closed loop could not run
      +-- DatasetError                          sweep design, store or analysis problems
      +-- RagError                              RAG dataset, embedder, index, prompt problems
-          +-- LLMError                         an LLM backend failed (carries backend and cause)
+     |    +-- LLMError                         an LLM backend failed (carries backend and cause)
+     +-- OutputError                           an output file or folder could not be written
 
 The CLI turns every ``LcPersonaError`` into a one-line message and a non-zero exit code.
 """
@@ -21,11 +23,13 @@ __all__ = [
     "DatasetError",
     "LLMError",
     "LcPersonaError",
+    "OutputError",
     "ParameterError",
     "PlanningError",
     "RagError",
     "ScenarioError",
     "SimulationError",
+    "SolverInterruptedError",
 ]
 
 
@@ -39,6 +43,10 @@ class ParameterError(LcPersonaError, ValueError):
 
 class PlanningError(LcPersonaError):
     """A planner was called with an inconsistent problem (wrong shapes, unknown option)."""
+
+
+class SolverInterruptedError(PlanningError):
+    """OSQP stopped on a signal (SIGINT): the solve has no result and must not be stored as one."""
 
 
 class ScenarioError(LcPersonaError, ValueError):
@@ -69,3 +77,7 @@ class LLMError(RagError):
         super().__init__(message)
         self.backend = backend
         self.cause = cause
+
+
+class OutputError(LcPersonaError):
+    """An output (file, folder, cache) could not be written; nothing half-written is left."""

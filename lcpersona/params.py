@@ -181,6 +181,8 @@ class StyleParams:
         for name in PARAM_NAMES:
             raw = data[name]
             try:
+                if isinstance(raw, bool):
+                    raise TypeError("a boolean is not a number")
                 values[name] = float(raw)
             except (TypeError, ValueError):
                 raise ParameterError(
@@ -351,11 +353,9 @@ class StyleTable(Mapping[Key, StyleParams]):
             text = self.to_csv()
         else:
             raise ParameterError(f"{p}: unsupported style-table format {suffix or '(none)'!r}; allowed: .json, .csv.")
-        p.parent.mkdir(parents=True, exist_ok=True)
-        tmp = p.with_name(p.name + ".tmp")
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(p)
-        return p
+        from lcpersona.files import atomic_write_text
+
+        return atomic_write_text(p, text)
 
     @classmethod
     def load(cls, path: str | Path) -> StyleTable:
@@ -370,11 +370,9 @@ class StyleTable(Mapping[Key, StyleParams]):
         if suffix == ".json":
             return cls._from_json(_read_json(p), source=str(p))
         if suffix == ".csv":
-            try:
-                text = p.read_text(encoding="utf-8")
-            except OSError as exc:
-                raise ParameterError(f"{p}: cannot read style table ({exc.strerror}).") from None
-            return cls._from_csv(text, source=str(p))
+            from lcpersona.files import read_text
+
+            return cls._from_csv(read_text(p, what="the style table", error=ParameterError), source=str(p))
         raise ParameterError(f"{p}: unsupported style-table format {suffix or '(none)'!r}; allowed: .json, .csv.")
 
     @classmethod
@@ -452,10 +450,13 @@ def _is_number(v: Any) -> bool:
 
 
 def _read_json(p: Path) -> Any:
+    from lcpersona.files import read_text
+
+    text = read_text(p, what="the file", error=ParameterError)
     try:
-        return json.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ParameterError(f"{p}: cannot read file ({exc.strerror}).") from None
+        return json.loads(text)
+    except RecursionError:
+        raise ParameterError(f"{p}: not valid JSON (nested too deeply).") from None
     except json.JSONDecodeError as exc:
         raise ParameterError(f"{p}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}).") from None
 

@@ -16,6 +16,7 @@ import hashlib
 import io
 import itertools
 import json
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,9 +25,11 @@ from typing import Any
 import numpy as np
 
 from lcpersona.errors import DatasetError, ParameterError
+from lcpersona.files import read_text
 from lcpersona.params import PARAM_NAMES, SWEEP_RANGES, ParamRange, StyleParams
 
 __all__ = [
+    "MAX_DESIGN_SAMPLES",
     "Design",
     "ParameterGrid",
     "design_hash",
@@ -94,6 +97,18 @@ def design_hash(design: Design) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+#: The largest design lcpersona runs (a sample takes about a second; this is weeks of CPU time).
+MAX_DESIGN_SAMPLES = 1_000_000
+
+
+def _size_guard(n: int, what: str) -> None:
+    if n > MAX_DESIGN_SAMPLES:
+        raise DatasetError(
+            f"The {what} has {n:,} samples; at most {MAX_DESIGN_SAMPLES:,} are allowed "
+            "(use fewer factors or --values, or a space-filling design)."
+        )
+
+
 def _check(samples: list[dict[str, float]], source: str) -> tuple[dict[str, float], ...]:
     for i, s in enumerate(samples):
         try:
@@ -107,6 +122,7 @@ def space_filling(n: int = 465, *, seed: int = 0, grid: ParameterGrid | None = N
     """A Latin-hypercube sample of ``n`` points snapped to the grid values (seeded)."""
     if not isinstance(n, int) or n < 1:
         raise DatasetError(f"The number of samples must be an int in the range [1, inf). Got {n!r} instead.")
+    _size_guard(n, "space-filling design")
     g = grid or ParameterGrid()
     rng = np.random.default_rng(seed)
     samples: list[dict[str, float]] = [{} for _ in range(n)]
@@ -131,6 +147,9 @@ def full_factorial(
         raise DatasetError(
             f"Unknown parameter(s) {', '.join(unknown) or '(none given)'}; expected: {', '.join(PARAM_NAMES)}."
         )
+    if len(set(subset)) != len(subset):
+        raise DatasetError(f"A factor is named twice in {', '.join(subset)}; name each parameter once.")
+    _size_guard(math.prod(len(g.values(n)) for n in subset), "factorial design")
     samples = []
     for combo in itertools.product(*(g.values(n) for n in subset)):
         s = dict(b)
@@ -160,10 +179,7 @@ def read_design(path: str | Path) -> Design:
     suffix = p.suffix.lower()
     if suffix not in (".csv", ".json"):
         raise DatasetError(f"{p}: unsupported design format {suffix or '(none)'!r}; allowed: .csv, .json.")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise DatasetError(f"{p}: cannot read design ({exc.strerror}).") from None
+    text = read_text(p, what="the design file", error=DatasetError)
     rows: list[dict[str, Any]]
     if suffix == ".csv":
         reader = csv.DictReader(io.StringIO(text))
@@ -178,12 +194,15 @@ def read_design(path: str | Path) -> Design:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise DatasetError(f"{p}: not valid JSON (line {exc.lineno}: {exc.msg}).") from None
+        except RecursionError:
+            raise DatasetError(f"{p}: not valid JSON (nested too deeply).") from None
         got = data.get("samples") if isinstance(data, dict) else data
         if not isinstance(got, list):
             raise DatasetError(f"{p}: expected a list of parameter objects (or {{'samples': [...]}}).")
         rows = got
     if not rows:
         raise DatasetError(f"{p}: the design has no samples.")
+    _size_guard(len(rows), "design file")
     samples = []
     for i, row in enumerate(rows):
         if not isinstance(row, dict):

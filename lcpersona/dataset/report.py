@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from lcpersona.dataset.analysis import StyleAnalysis
+from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir
 
 __all__ = ["summarise", "write_outputs"]
 
@@ -42,23 +43,26 @@ def summarise(frame: pd.DataFrame, analysis: StyleAnalysis | None, out: Path) ->
 
 def write_outputs(frame: pd.DataFrame, analysis: StyleAnalysis | None, out: str | Path) -> dict[str, Any]:
     """Write samples.csv/.parquet, style_table.json/.csv, summary.json/.txt and figures; return the summary."""
-    d = Path(out)
-    d.mkdir(parents=True, exist_ok=True)
+    d = prepare_output_dir(out, what="sweep output folder")
+    for stale in ("summary.json", "summary.txt"):  # written last again below
+        (d / stale).unlink(missing_ok=True)
     samples = frame.copy()
     if analysis is not None:
         extra = analysis.samples[["id", "style", "cluster", "S", "level"]]
         samples = samples.merge(extra, on="id", how="left")
         samples["style"] = samples["style"].fillna("")
         samples["level"] = samples["level"].fillna("")
-    samples.to_csv(d / "samples.csv", index=False)
-    samples.to_parquet(d / "samples.parquet", index=False)
+    atomic_write_text(d / "samples.csv", samples.to_csv(index=False))
+    with atomic_path(d / "samples.parquet") as tmp:
+        samples.to_parquet(tmp, index=False)
     summary = summarise(frame, analysis, d)
     if analysis is not None:
         analysis.table.save(d / "style_table.json")
         analysis.table.save(d / "style_table.csv")
         _figure(analysis.samples, d / "distributions.png")
-    (d / "summary.json").write_text(json.dumps(summary, indent=2))
-    (d / "summary.txt").write_text(_text(summary))
+    # the summary last: its presence says every other output of this run is complete
+    atomic_write_text(d / "summary.txt", _text(summary))
+    atomic_write_text(d / "summary.json", json.dumps(summary, indent=2))
     return summary
 
 
@@ -97,5 +101,8 @@ def _figure(valid: pd.DataFrame, path: Path) -> None:
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("Lane-change KPI distributions per style")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=90, format="png")
+    finally:
+        plt.close(fig)

@@ -1,7 +1,9 @@
-"""Running a design: one closed-loop run per sample, on local worker processes or on Dask.
+"""Running a design: one closed-loop run per sample, on local worker processes or on Dask
+(:class:`lcpersona.runners.TaskRunner`: SIGINT-proof workers, retries, no silent hang).
 
 Every finished sample is written to the :class:`SampleStore` by the parent process as soon as it
-arrives (one writer: no duplicates); a re-run with ``resume=True`` skips what is stored.
+arrives (one writer: no duplicates); a re-run with ``resume=True`` skips what is stored. A sample
+whose solver was interrupted is retried, never stored as a result.
 """
 
 from __future__ import annotations
@@ -9,16 +11,17 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from lcpersona.dataset.design import Design, design_hash
 from lcpersona.dataset.store import SampleStore
-from lcpersona.errors import DatasetError, SimulationError
+from lcpersona.errors import SimulationError
+from lcpersona.files import prepare_output_dir
 from lcpersona.params import PARAM_NAMES, StyleParams
+from lcpersona.runners import TaskRunner
 from lcpersona.sim.kpi import KPI_NAMES, evaluate
 from lcpersona.sim.simulation import simulate
 
@@ -56,50 +59,19 @@ def run_sample(payload: tuple[int, dict[str, float], int]) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class SweepStats:
+    """What a run did: ``pending`` samples kept failing transiently and are not stored (a
+    ``--resume`` runs them again)."""
+
     total: int
     computed: int
     skipped: int
     wall_s: float
+    pending: int = 0
+    retried: int = 0
 
 
 def _payloads(design: Design, todo: list[int]) -> list[tuple[int, dict[str, float], int]]:
     return [(i, {n: design.samples[i][n] for n in PARAM_NAMES}, sample_seed(design.seed, i)) for i in todo]
-
-
-def _local(payloads: list[Any], workers: int) -> Iterator[dict[str, Any]]:
-    if workers == 1:
-        for p in payloads:
-            yield run_sample(p)
-        return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_sample, p) for p in payloads]
-        try:
-            for f in as_completed(futures):
-                yield f.result()
-        except BaseException:
-            for f in futures:
-                f.cancel()
-            raise
-
-
-def _dask(payloads: list[Any], scheduler: str | None, workers: int) -> Iterator[dict[str, Any]]:
-    from distributed import Client, LocalCluster
-    from distributed import as_completed as dask_completed
-
-    cluster = None
-    if scheduler:
-        client = Client(scheduler, timeout="10s")
-    else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
-        client = Client(cluster)
-    try:
-        futures = client.map(run_sample, payloads, pure=False)
-        for f in dask_completed(futures):
-            yield f.result()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def run_design(
@@ -111,6 +83,7 @@ def run_design(
     scheduler: str | None = None,
     resume: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    stall_timeout: float = 600.0,
 ) -> SweepStats:
     """Run every sample of ``design`` not yet in ``out/samples.sqlite``.
 
@@ -120,15 +93,16 @@ def run_design(
             Dask cluster of ``workers`` processes when none is given).
         resume: finish a sweep that the store already holds part of.
         progress: called with (done, total) after every stored sample.
+        stall_timeout: give up when no sample finishes for this long [s].
     """
     from lcpersona import __version__
 
     n_workers = workers or os.cpu_count() or 1
-    if n_workers < 1:
-        raise DatasetError(f"The number of workers must be an int in the range [1, inf). Got {workers} instead.")
-    if executor not in ("local", "dask"):
-        raise DatasetError(f"Unknown executor {executor!r}; allowed: local, dask.")
+    runner: TaskRunner[tuple[int, dict[str, float], int], dict[str, Any]] = TaskRunner(
+        run_sample, workers=n_workers, executor=executor, scheduler=scheduler, stall_timeout=stall_timeout
+    )
     t0 = time.perf_counter()
+    prepare_output_dir(out, what="sweep output folder")
     store = SampleStore(Path(out) / "samples.sqlite")
     try:
         store.claim(
@@ -142,14 +116,15 @@ def run_design(
         n_done = len(design) - len(todo)
         if progress:
             progress(n_done, len(design))
-        stream = _local(payloads, n_workers) if executor == "local" else _dask(payloads, scheduler, n_workers)
-        for row in stream:
+        for _, row in runner.run(payloads):
             store.add(row)
             n_done += 1
             if progress:
                 progress(n_done, len(design))
     finally:
         store.close()
+    pending = len(runner.outcome.pending)
     return SweepStats(
-        total=len(design), computed=len(todo), skipped=len(design) - len(todo), wall_s=time.perf_counter() - t0
-    )
+        total=len(design), computed=len(todo) - pending, skipped=len(design) - len(todo),
+        wall_s=time.perf_counter() - t0, pending=pending, retried=runner.outcome.retried,
+    )  # fmt: skip

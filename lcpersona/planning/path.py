@@ -48,6 +48,8 @@ FloatArray = npt.NDArray[np.float64]
 
 #: Apollo's end-state weight on l_{N-1}.
 END_STATE_WEIGHT = 1000.0
+#: The most knots a path QP may have (Apollo's lane change at 35 m/s: 561).
+MAX_PATH_KNOTS = 20_000
 
 
 class LateralWeightScaling(Enum):
@@ -118,6 +120,23 @@ class PathProblem:
     end_weight: float = END_STATE_WEIGHT
     weight_scaling: LateralWeightScaling = LateralWeightScaling.SPEED
 
+    def __post_init__(self) -> None:
+        for name in ("l0", "dl0", "ddl0", "speed", "length", "ds", "l_target", "end_weight"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise PlanningError(f"PathProblem.{name} must be a finite number. Got {value!r} instead.")
+        if self.speed < 0:
+            raise PlanningError(f"PathProblem.speed must be >= 0 m/s. Got {self.speed!r} instead.")
+        if self.ds <= 0 or self.length <= 0:
+            raise PlanningError(f"ds and length must be > 0 m; got ds={self.ds}, length={self.length}.")
+        if self.end_weight < 0:
+            raise PlanningError(f"PathProblem.end_weight must be >= 0. Got {self.end_weight!r} instead.")
+        if self.length / self.ds > MAX_PATH_KNOTS:
+            raise PlanningError(
+                f"length / ds = {self.length / self.ds:.0f} knots; at most {MAX_PATH_KNOTS} are allowed "
+                "(shorten the path or enlarge ds)."
+            )
+
     @property
     def n(self) -> int:
         """Number of knots, length / ds + 1."""
@@ -186,11 +205,6 @@ class PathOptimizer(QPWorkspaces):
     def plan(self, problem: PathProblem, params: StyleParams, *, shift: int = 0, l_offset: float = 0.0) -> PathPlan:
         """Solve ``problem`` with the style ``params``; ``shift`` and ``l_offset`` (the change of
         frame since the last solve, e.g. a new target lane) as in :meth:`PiecewiseJerkQP.solve`."""
-        if problem.ds <= 0 or problem.length <= 0 or not math.isfinite(problem.speed):
-            raise PlanningError(
-                f"ds and length must be > 0 and speed finite; got ds={problem.ds}, "
-                f"length={problem.length}, speed={problem.speed}."
-            )
         spec = self.spec(problem, params)
         sol = self._solve(spec, problem.ds, shift, l_offset)
         return PathPlan(

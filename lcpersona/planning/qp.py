@@ -40,7 +40,7 @@ import numpy.typing as npt
 import osqp
 import scipy.sparse as sp
 
-from lcpersona.errors import PlanningError
+from lcpersona.errors import PlanningError, SolverInterruptedError
 
 __all__ = [
     "APOLLO_PATH_SETTINGS",
@@ -75,6 +75,7 @@ class QPStatus(Enum):
     MAX_ITER_REACHED = "max_iter_reached"
     TIME_LIMIT_REACHED = "time_limit_reached"
     INVALID_BOUNDS = "invalid_bounds"
+    INTERRUPTED = "interrupted"
     UNSOLVED = "unsolved"
 
     @property
@@ -92,6 +93,7 @@ _OSQP_STATUS: dict[Any, QPStatus] = {
     osqp.SolverStatus.OSQP_DUAL_INFEASIBLE_INACCURATE: QPStatus.DUAL_INFEASIBLE,
     osqp.SolverStatus.OSQP_MAX_ITER_REACHED: QPStatus.MAX_ITER_REACHED,
     osqp.SolverStatus.OSQP_TIME_LIMIT_REACHED: QPStatus.TIME_LIMIT_REACHED,
+    osqp.SolverStatus.OSQP_SIGINT: QPStatus.INTERRUPTED,
 }
 
 
@@ -515,6 +517,9 @@ class PiecewiseJerkQP:
             self._Px = Px
         res = solver.solve(raise_error=False)
         status = _OSQP_STATUS.get(res.info.status_val, QPStatus.UNSOLVED)
+        if status is QPStatus.INTERRUPTED:
+            # not an outcome of the problem: a signal stopped the solver (the caller retries)
+            raise SolverInterruptedError(f"OSQP was interrupted by a signal after {res.info.iter} iterations.")
         if not status.ok:
             return self._failed(
                 status,

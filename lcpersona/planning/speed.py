@@ -24,7 +24,18 @@ from lcpersona.planning.qp import (
     QPWorkspaces,
 )
 
-__all__ = ["SpeedOptimizer", "SpeedPlan", "SpeedProblem", "plan_speed"]
+__all__ = ["MAX_KNOTS", "SpeedOptimizer", "SpeedPlan", "SpeedProblem", "plan_speed"]
+
+#: The most knots a speed QP may have (Apollo's has 71).
+MAX_KNOTS = 5_000
+
+
+def _finite(obj: object, names: tuple[str, ...]) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise PlanningError(f"{type(obj).__name__}.{name} must be a finite number. Got {value!r} instead.")
+
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -58,6 +69,20 @@ class SpeedProblem:
     s_ref: FloatArray | None = None
     jerk_bounds: tuple[float, float] = (-4.0, 2.0)
     v_penalty: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        _finite(self, ("s0", "v0", "a0", "v_cruise", "dt", "horizon"))
+        if self.v0 < 0 or self.v_cruise < 0:
+            raise PlanningError(f"v0 and v_cruise must be >= 0 m/s; got v0={self.v0!r}, v_cruise={self.v_cruise!r}.")
+        if self.dt <= 0 or self.horizon <= 0:
+            raise PlanningError(f"dt and horizon must be > 0; got dt={self.dt}, horizon={self.horizon}.")
+        if self.horizon / self.dt > MAX_KNOTS:
+            raise PlanningError(
+                f"horizon / dt = {self.horizon / self.dt:.0f} knots; at most {MAX_KNOTS} are allowed "
+                "(shorten the horizon or enlarge dt)."
+            )
+        if not self.jerk_bounds[0] <= self.jerk_bounds[1]:
+            raise PlanningError(f"jerk_bounds must be (low, high) with low <= high; got {self.jerk_bounds!r}.")
 
     @property
     def n(self) -> int:
@@ -136,8 +161,6 @@ class SpeedOptimizer(QPWorkspaces):
 
     def plan(self, problem: SpeedProblem, params: StyleParams, *, shift: int = 0) -> SpeedPlan:
         """Solve ``problem`` with the style ``params``; ``shift`` as in :meth:`PiecewiseJerkQP.solve`."""
-        if problem.dt <= 0 or problem.horizon <= 0:
-            raise PlanningError(f"dt and horizon must be > 0; got dt={problem.dt}, horizon={problem.horizon}.")
         spec = self.spec(problem, params)
         sol = self._solve(spec, problem.dt, shift)
         return SpeedPlan(

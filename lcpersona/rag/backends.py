@@ -7,12 +7,14 @@ Both retry connection errors, timeouts, HTTP 429 and 5xx with exponential back-o
 from __future__ import annotations
 
 import os
+import threading
 import time
 from typing import Any, Protocol
 
 import httpx
 
-from lcpersona.errors import LLMError
+from lcpersona.errors import LLMError, RagError
+from lcpersona.files import check_url, mask_secrets, mask_url
 
 __all__ = ["ChatBackend", "OllamaBackend", "OpenAIBackend", "make_backend"]
 
@@ -40,12 +42,12 @@ class _HttpBackend:
         transport: httpx.BaseTransport | None = None,
         headers: dict[str, str] | None = None,
     ) -> None:
-        self.base_url = base_url.rstrip("/")
+        self.base_url = check_url(base_url, what="the server URL", error=RagError).rstrip("/")
         self.model = model
         self.timeout = timeout
         self.retries = retries
         self.backoff = backoff
-        self.id = f"{self.kind}:{model}@{self.base_url}"
+        self.id = f"{self.kind}:{model}@{mask_url(self.base_url)}"  # printable: credentials masked
         self._client = httpx.Client(timeout=timeout, transport=transport, headers=headers or {})
 
     def close(self) -> None:
@@ -78,7 +80,7 @@ class _HttpBackend:
                     if not isinstance(data, dict):
                         raise LLMError(f"{self.id}: unexpected response", backend=self.id, cause="bad response")
                     return data
-                last = f"HTTP {r.status_code}: {r.text[:300]}"
+                last = f"HTTP {r.status_code}: {mask_secrets(r.text[:300])}"
                 # a request the server rejects (some servers answer 500 to a validation error) is not retried
                 rejected = r.status_code not in (408, 409, 429) and r.status_code < 500
                 if rejected or "validation error" in r.text:
@@ -111,6 +113,7 @@ class OpenAIBackend(_HttpBackend):
         # "json_schema" (OpenAI, vLLM), "json_object" (llama.cpp's {"type": "json_object", "schema": ...}),
         # or "auto": try the first, fall back to the second when the server rejects it.
         self.schema_format = schema_format
+        self._detect_lock = threading.Lock()
 
     def _format(self, schema: dict[str, Any], kind: str) -> dict[str, Any]:
         if kind == "json_object":
@@ -119,26 +122,38 @@ class OpenAIBackend(_HttpBackend):
 
     def chat(self, messages: list[dict[str, str]], *, schema: dict[str, Any] | None = None) -> str:
         payload: dict[str, Any] = {"model": self.model, "messages": messages, "temperature": 0.0, "max_tokens": 200}
-        if schema is not None:
-            kind = "json_schema" if self.schema_format == "auto" else self.schema_format
-            payload["response_format"] = self._format(schema, kind)
-            try:
-                data = self._post("/chat/completions", payload)
-            except LLMError as exc:
-                if self.schema_format != "auto" or "response_format" not in exc.cause:
-                    raise
-                self.schema_format = "json_object"
-                payload["response_format"] = self._format(schema, "json_object")
-                data = self._post("/chat/completions", payload)
-            else:
-                if self.schema_format == "auto":
-                    self.schema_format = "json_schema"
-        else:
+        data: dict[str, Any] | None
+        if schema is None:
             data = self._post("/chat/completions", payload)
+        elif self.schema_format != "auto":
+            payload["response_format"] = self._format(schema, self.schema_format)
+            data = self._post("/chat/completions", payload)
+        else:
+            with self._detect_lock:  # the first schema request decides the format; concurrent ones wait
+                data = self._detect(payload, schema) if self.schema_format == "auto" else None
+            if data is None:
+                payload["response_format"] = self._format(schema, self.schema_format)
+                data = self._post("/chat/completions", payload)
         try:
             return str(data["choices"][0]["message"]["content"] or "")
         except (KeyError, IndexError, TypeError):
             raise LLMError(f"{self.id}: no choices in the response", backend=self.id, cause="bad response") from None
+
+    def _detect(self, payload: dict[str, Any], schema: dict[str, Any]) -> dict[str, Any]:
+        """Send ``payload`` with json_schema; on a rejection of response_format, with json_object.
+        Sets :attr:`schema_format` to what the server took."""
+        payload["response_format"] = self._format(schema, "json_schema")
+        try:
+            data = self._post("/chat/completions", payload)
+        except LLMError as exc:
+            if "response_format" not in exc.cause:
+                raise
+            payload["response_format"] = self._format(schema, "json_object")
+            data = self._post("/chat/completions", payload)
+            self.schema_format = "json_object"
+        else:
+            self.schema_format = "json_schema"
+        return data
 
 
 class OllamaBackend(_HttpBackend):

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from lcpersona.files import atomic_write_text, prepare_output_dir
 from lcpersona.rag.classifier import Interpretation
 from lcpersona.rag.dataset import Command
 
@@ -77,8 +78,7 @@ def format_table(rows: Sequence[EvalRow]) -> str:
 
 def write_results(rows: Sequence[EvalRow], out: str | Path) -> Path:
     """eval.csv (one row per cell) and confusion_<set>_<mode>_<n>.csv per cell."""
-    d = Path(out)
-    d.mkdir(parents=True, exist_ok=True)
+    d = prepare_output_dir(out, what="evaluation output folder")
     table = pd.DataFrame(
         [
             {
@@ -94,7 +94,7 @@ def write_results(rows: Sequence[EvalRow], out: str | Path) -> Path:
             for r in rows
         ]
     )
-    table.to_csv(d / "eval.csv", index=False)
     for i, r in enumerate(rows):
-        r.confusion.to_csv(d / f"confusion_{r.set}_{r.mode}_{i}.csv")
+        atomic_write_text(d / f"confusion_{r.set}_{r.mode}_{i}.csv", r.confusion.to_csv())
+    atomic_write_text(d / "eval.csv", table.to_csv(index=False))
     return d / "eval.csv"

@@ -3,15 +3,19 @@ for a target configuration, an answer agent labels it, a validation agent checks
 three labels agree is accepted, the rest go to an ambiguous set for manual review.
 
 Resumable and de-duplicated: every configuration has an index; ``accepted.jsonl``,
-``ambiguous.jsonl`` and ``rejected.jsonl`` (duplicates, failures) in the output folder record what
-was done, and a re-run skips the indices found there. A command whose MiniLM embedding has cosine
->= ``dup_threshold`` to the RAG set or to an earlier output is a duplicate.
+``ambiguous.jsonl`` and ``rejected.jsonl`` (duplicates) in the output folder record what was done,
+and a re-run skips the indices found there. A configuration whose agents failed (server down,
+timeout, unusable answer) is logged to ``failed.jsonl`` but stays pending: a re-run tries it
+again. Each record is one ``write`` of a whole line, flushed and fsynced; a torn last line (a kill
+mid-write) is dropped on the next run and its configuration redone. A command whose MiniLM
+embedding has cosine >= ``dup_threshold`` to the RAG set or to an earlier output is a duplicate.
 """
 
 from __future__ import annotations
 
 import itertools
 import json
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from lcpersona.errors import LLMError, RagError
+from lcpersona.errors import LLMError, OutputError, RagError
+from lcpersona.files import describe_os_error, mask_secrets, prepare_output_dir
 from lcpersona.rag.backends import ChatBackend
 from lcpersona.rag.dataset import Command, length_bucket
 from lcpersona.rag.embedder import Embedder
@@ -146,28 +151,24 @@ class Generator:
         *,
         progress: Callable[[int, int], None] | None = None,
     ) -> dict[str, int]:
-        d = Path(out)
-        d.mkdir(parents=True, exist_ok=True)
-        files = {k: d / f"{k}.jsonl" for k in ("accepted", "ambiguous", "rejected")}
+        d = prepare_output_dir(out, what="generation output folder")
+        files = {k: d / f"{k}.jsonl" for k in ("accepted", "ambiguous", "rejected", "failed")}
         done: set[int] = set()
-        for path in files.values():
-            if path.exists():
-                for line in path.read_text(encoding="utf-8").splitlines():
-                    if line.strip():
-                        rec = json.loads(line)
-                        done.add(int(rec["config"]))
-                        if rec.get("text") and rec.get("outcome") != "duplicate":
-                            self._seen = np.vstack([self._seen, self.embedder.encode([rec["text"]])])
-        counts = {"accepted": 0, "ambiguous": 0, "rejected": 0, "skipped": 0}
+        for kind, path in files.items():
+            for rec in _read_records(path):
+                if kind == "failed":
+                    continue  # still pending
+                done.add(int(rec["config"]))
+                if rec.get("text") and rec.get("outcome") != "duplicate":
+                    self._seen = np.vstack([self._seen, self.embedder.encode([str(rec["text"])])])
+        counts = {"accepted": 0, "ambiguous": 0, "rejected": 0, "failed": 0, "skipped": 0}
         for n, cfg in enumerate(configs):
             if cfg.index in done:
                 counts["skipped"] += 1
                 continue
             rec = self._one(cfg)
             kind = rec.pop("_file")
-            with files[kind].open("a", encoding="utf-8") as fh:
-                fh.write(json.dumps(rec) + "\n")
-                fh.flush()
+            _append_record(files[kind], rec)
             counts[kind] += 1
             if progress:
                 progress(n + 1, len(configs))
@@ -194,7 +195,7 @@ class Generator:
             answer = parse_answer(self.answer_agent.chat(build_messages(text, None), schema=ANSWER_SCHEMA))
             check = _json(self.validation_agent.chat(validation_messages(text, cfg.style), schema=VALIDATION_SCHEMA))
         except (LLMError, RagError) as exc:
-            return {**base, "outcome": "failed", "error": str(exc)[:300], "_file": "rejected"}
+            return {**base, "outcome": "failed", "error": mask_secrets(str(exc))[:300], "_file": "failed"}
         v_style = str(check.get("style", "")).lower()
         agree = answer.style == cfg.style and v_style == cfg.style and bool(check.get("consistent"))
         outcome = "accepted" if agree else "ambiguous"
@@ -212,3 +213,55 @@ class Generator:
             "outcome": outcome,
             "_file": outcome,
         }
+
+
+def _read_records(path: Path) -> list[dict[str, Any]]:
+    """The records of one output file. A torn last line (no newline at the end: the run was
+    killed mid-write) is cut off the file, so its configuration is redone; a damaged line
+    anywhere else is an error naming the line."""
+    if not path.exists():
+        return []
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise RagError(f"{path}: cannot read ({describe_os_error(exc)}).") from None
+    body = raw
+    if raw and not raw.endswith(b"\n"):
+        body = raw[: raw.rfind(b"\n") + 1]
+        try:
+            with path.open("r+b") as fh:
+                fh.truncate(len(body))
+        except OSError as exc:
+            raise RagError(f"{path}: cannot drop its torn last line ({describe_os_error(exc)}).") from None
+    out: list[dict[str, Any]] = []
+    for n, line in enumerate(body.decode("utf-8", errors="replace").splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            rec = None
+        if not isinstance(rec, dict) or not isinstance(rec.get("config"), int):
+            raise RagError(f"{path} line {n}: not a generation record; move the file away to start afresh.")
+        out.append(rec)
+    return out
+
+
+def _append_record(path: Path, rec: dict[str, Any]) -> None:
+    """Append one record as a single write of a whole line, flushed and fsynced."""
+    data = (json.dumps(rec) + "\n").encode("utf-8")
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            size = os.fstat(fd).st_size
+            try:
+                if os.write(fd, data) != len(data):
+                    raise OSError(28, "no space left on device")
+                os.fsync(fd)
+            except OSError:
+                os.ftruncate(fd, size)  # no torn line left behind
+                raise
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write ({describe_os_error(exc)}).") from None

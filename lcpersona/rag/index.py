@@ -4,6 +4,7 @@ embedder id, and rebuilt automatically when either changed."""
 from __future__ import annotations
 
 import json
+import logging
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -12,11 +13,14 @@ from typing import Any
 
 import numpy as np
 
-from lcpersona.errors import RagError
+from lcpersona.errors import OutputError, RagError
+from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir
 from lcpersona.rag.dataset import Command, dataset_hash
 from lcpersona.rag.embedder import Embedder, Matrix
 
 __all__ = ["Hit", "RagIndex", "default_cache_dir"]
+
+log = logging.getLogger(__name__)
 
 
 def default_cache_dir() -> Path:
@@ -65,21 +69,20 @@ class RagIndex:
         d = Path(cache_dir) if cache_dir is not None else default_cache_dir()
         meta_path, index_path = d / "rag_index.json", d / "rag_index.faiss"
         want = {"dataset_hash": dataset_hash(items), "embedder": embedder.id, "n": len(items), "dim": embedder.dim}
-        if meta_path.exists() and index_path.exists():
-            try:
-                meta = json.loads(meta_path.read_text())
-            except json.JSONDecodeError:
-                meta = {}
-            if meta == want:
-                stored = faiss.read_index(str(index_path))
-                vectors = np.ascontiguousarray(stored.reconstruct_n(0, stored.ntotal), dtype=np.float32)
-                return cls(items, vectors, embedder, rebuilt=False)
+        cached = _read_cached(meta_path, index_path, want)
+        if cached is not None:
+            return cls(items, cached, embedder, rebuilt=False)
         index = cls.build(items, embedder)
-        d.mkdir(parents=True, exist_ok=True)
-        tmp = index_path.with_name(index_path.name + ".tmp")
-        faiss.write_index(index.index, str(tmp))
-        tmp.replace(index_path)
-        meta_path.write_text(json.dumps(want))
+        try:
+            prepare_output_dir(d, what="cache folder")
+            # the index first, its metadata last: metadata on disk always describes a complete index
+            meta_path.unlink(missing_ok=True)
+            with atomic_path(index_path) as tmp:
+                faiss.write_index(index.index, str(tmp))
+            atomic_write_text(meta_path, json.dumps(want))
+        except (OutputError, OSError) as exc:
+            # an unwritable cache costs the next start a rebuild, nothing else
+            log.warning("the RAG index is not cached: %s", exc)
         return index
 
     def search(self, queries: Matrix, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -90,3 +93,27 @@ class RagIndex:
     def retrieve(self, query_vector: Matrix, k: int = 3) -> list[Hit]:
         scores, ids = self.search(query_vector.reshape(1, -1), k)
         return [Hit(self.items[int(i)], float(s)) for s, i in zip(scores[0], ids[0], strict=True) if i >= 0]
+
+
+def _read_cached(meta_path: Path, index_path: Path, want: dict[str, Any]) -> Matrix | None:
+    """The cached vectors when the cache is complete and matches ``want``; None when it is
+    missing, stale, torn or unreadable (the caller rebuilds it)."""
+    import faiss
+
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if meta != want:
+        return None
+    try:
+        stored = faiss.read_index(str(index_path))
+    except (RuntimeError, OSError):  # a truncated or corrupt file: FAISS raises RuntimeError
+        log.warning("the cached RAG index %s is damaged; rebuilding it", index_path)
+        return None
+    if stored.ntotal != want["n"] or stored.d != want["dim"]:
+        return None
+    vectors = np.ascontiguousarray(stored.reconstruct_n(0, stored.ntotal), dtype=np.float32)
+    if not np.all(np.isfinite(vectors)):
+        return None
+    return vectors

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from lcpersona.files import atomic_path
 from lcpersona.sim.kpi import RunReport
 from lcpersona.sim.simulation import SimResult
 
@@ -48,7 +49,9 @@ def plot_run(result: SimResult, report: RunReport, path: str | Path, *, title: s
     axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
+    try:
+        with atomic_path(out) as tmp:
+            fig.savefig(tmp, dpi=90, format="png")
+    finally:
+        plt.close(fig)
     return out

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -29,6 +30,7 @@ from typing import Any
 import yaml
 
 from lcpersona.errors import ScenarioError
+from lcpersona.files import read_text
 from lcpersona.sim.road import Road
 
 __all__ = ["DEFAULT_SCENARIO", "DeciderConfig", "EgoSpec", "Scenario", "TrafficSpec", "load_scenario"]
@@ -189,6 +191,7 @@ def _parse(raw: Any, source: str) -> Scenario:
                 width=_num(t, "width", where, source, lo=0.5, hi=3.5, default=1.9),
             )
         )
+    _check_overlaps(ego, traffic, road, source)
     dec_d = _keys(
         top.get("decider", {}),
         {"trigger_ttc", "freeze_after_change", "freeze_after_abort", "finish_tolerance"},
@@ -213,26 +216,64 @@ def _parse(raw: Any, source: str) -> Scenario:
     )
 
 
+#: Ego body size used for the start-overlap check [m] (the default vehicle's; a bigger one only
+#: makes the check stricter by centimetres).
+_EGO_SIZE = (4.933, 2.11)
+
+
+def _check_overlaps(ego: EgoSpec, traffic: list[TrafficSpec], road: Road, source: str) -> None:
+    """No two vehicles (ego included) may start with overlapping footprints."""
+    boxes = [("the ego", ego.s, road.lane_center(ego.lane), *_EGO_SIZE)]
+    boxes += [(repr(t.name), t.s, road.lane_center(t.lane), t.length, t.width) for t in traffic]
+    for i, (na, sa, la, lena, wa) in enumerate(boxes):
+        for nb, sb, lb, lenb, wb in boxes[i + 1 :]:
+            if abs(sa - sb) < (lena + lenb) / 2 and abs(la - lb) < (wa + wb) / 2:
+                raise ScenarioError(
+                    f"{source}: vehicles {na} and {nb} overlap at the start (s = {sa:.1f} m and {sb:.1f} m in "
+                    "the same lane); give them centres at least half their lengths apart."
+                )
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML 1.1 with YAML 1.2's floats: ``1e3`` and ``1E-2`` are numbers, not strings."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def load_yaml(text: str) -> Any:
+    """Parse YAML with :class:`_Loader` (safe; ``1e3`` is a float)."""
+    return yaml.load(text, Loader=_Loader)
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario from a .yaml/.yml, .toml or .json file."""
     p = Path(path)
     suffix = p.suffix.lower()
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read scenario ({exc.strerror}).") from None
+    if suffix not in (".yaml", ".yml", ".toml", ".json"):
+        raise ScenarioError(
+            f"{p}: unsupported scenario format {suffix or '(none)'!r}; allowed: .yaml, .yml, .toml, .json."
+        )
+    text = read_text(p, what="the scenario file", error=ScenarioError)
     try:
         if suffix in (".yaml", ".yml"):
-            data = yaml.safe_load(text)
+            data = load_yaml(text)
         elif suffix == ".toml":
             data = tomllib.loads(text)
-        elif suffix == ".json":
-            data = json.loads(text)
         else:
-            raise ScenarioError(
-                f"{p}: unsupported scenario format {suffix or '(none)'!r}; allowed: .yaml, .yml, .toml, .json."
-            )
-    except (yaml.YAMLError, tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+            data = json.loads(text)
+    except (yaml.YAMLError, tomllib.TOMLDecodeError, json.JSONDecodeError, RecursionError) as exc:
         first = str(exc).strip().splitlines()[0]
         raise ScenarioError(f"{p}: not a valid {suffix[1:].upper()} file ({first}).") from None
     return _parse(data, str(p))
@@ -240,7 +281,7 @@ def load_scenario(path: str | Path) -> Scenario:
 
 def _default() -> Scenario:
     ref = resources.files("lcpersona") / "data" / "scenarios" / "three_vehicle.yaml"
-    return _parse(yaml.safe_load(ref.read_text(encoding="utf-8")), "three_vehicle.yaml")
+    return _parse(load_yaml(ref.read_text(encoding="utf-8")), "three_vehicle.yaml")
 
 
 DEFAULT_SCENARIO = _default()

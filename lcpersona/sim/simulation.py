@@ -22,6 +22,8 @@ from lcpersona.vehicle import DEFAULT_VEHICLE, VehicleParams
 
 __all__ = ["SimConfig", "SimResult", "simulate"]
 
+#: The most control steps one run may take (about 28 simulated hours at 100 Hz).
+MAX_STEPS = 10_000_000
 #: Re-plan from the measured state when the stitched start is further than this from it.
 REPLAN_LATERAL = 0.3  # [m]
 REPLAN_LONGITUDINAL = 1.0  # [m]
@@ -50,6 +52,20 @@ class SimConfig:
     stop_when_done: bool = True
     done_gap: float = 30.0  # [m]
     done_hold: float = 1.0  # [s]
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (("control_dt", 1e-4, 0.1), ("plan_period", 1e-3, 1.0), ("done_gap", 0.0, 1e4),
+                             ("done_hold", 0.0, 600.0)):  # fmt: skip
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (lo <= value <= hi):
+                raise SimulationError(
+                    f"The {name!r} parameter of SimConfig must be a float in the range [{lo:g}, {hi:g}]. "
+                    f"Got {value!r} instead."
+                )
+        if self.plan_period < self.control_dt:
+            raise SimulationError(
+                f"plan_period ({self.plan_period:g} s) must be at least one control step ({self.control_dt:g} s)."
+            )
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,6 +105,11 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
     veh = cfg.vehicle
     road = scenario.road
     steps = round(scenario.duration / cfg.control_dt)
+    if steps > MAX_STEPS:
+        raise SimulationError(
+            f"{scenario.duration:g} s at {cfg.control_dt:g} s per step is {steps:,} steps; at most {MAX_STEPS:,} "
+            "are allowed (shorten the scenario or enlarge control_dt)."
+        )
     plan_every = round(cfg.plan_period / cfg.control_dt)
     if plan_every < 1:
         raise SimulationError("plan_period must be at least one control step.")

@@ -97,3 +97,112 @@ def test_cli_bad_design_is_one_line(tmp_path: Path) -> None:
     assert res.returncode == 2
     assert res.stderr.strip().startswith(f"Error: {bad}: missing column(s) w_v")
     assert res.stderr.strip().count("\n") == 0
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
+    except OSError:
+        return []
+    return [int(x) for x in text.split()]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _wait_for_workers(proc: subprocess.Popen[str], n: int, timeout: float = 60.0) -> list[int]:
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        # the pool's workers are the children that are not the resource tracker
+        kids = [c for c in _children(proc.pid) if "resource_tracker" not in Path(f"/proc/{c}/cmdline").read_text()]
+        if len(kids) >= n:
+            return kids
+        time.sleep(0.05)
+    raise AssertionError(f"the sweep started no {n} workers in {timeout} s")
+
+
+def test_sigint_to_a_worker_stores_nothing_wrong_and_stdout_stays_json(tmp_path: Path, reference: pd.DataFrame) -> None:
+    cmd = [sys.executable, "-m", "lcpersona", "sweep", "--n", str(N), "--seed", str(SEED), "--workers", "2",
+           "--out", str(tmp_path), "--json"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    workers = _wait_for_workers(proc, 2)
+    sent = 0
+    while proc.poll() is None and sent < 400:  # SIGINT to one worker, over and over, while it solves QPs
+        try:
+            os.kill(workers[0], signal.SIGINT)
+            sent += 1
+        except ProcessLookupError:
+            break
+        time.sleep(0.02)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert sent >= 20
+    assert proc.returncode == 0, stderr
+    summary = json.loads(stdout)  # stdout carries only the JSON
+    assert summary["computed"] == N and summary["pending"] == 0
+    assert "interrupted" not in stdout.lower()
+    res = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300, check=False)
+    assert res.returncode == 0, res.stderr
+    again = json.loads(res.stdout)
+    assert again["skipped"] == N and again["computed"] == 0
+    pd.testing.assert_frame_equal(frame(tmp_path), reference)
+
+
+def test_killing_the_parent_takes_its_workers_along(tmp_path: Path) -> None:
+    cmd = [sys.executable, "-m", "lcpersona", "sweep", "--n", "40", "--workers", "2", "--out", str(tmp_path)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True)
+    workers = _wait_for_workers(proc, 2)
+    os.kill(proc.pid, signal.SIGKILL)  # the parent alone, not its process group
+    proc.wait(timeout=30)
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.05)
+    assert not any(_alive(w) for w in workers)
+
+
+def _claim(out: str, seed: int, barrier: object, results: object) -> None:
+    from lcpersona.dataset.design import design_hash
+
+    d = space_filling(2, seed=seed)
+    store = SampleStore(Path(out) / "samples.sqlite")
+    meta = {"design_hash": design_hash(d), "kind": d.kind, "seed": seed, "n": len(d), "description": {}}
+    barrier.wait(timeout=30)  # type: ignore[attr-defined]
+    try:
+        store.claim(meta, resume=True)
+        results.put((seed, "won"))  # type: ignore[attr-defined]
+        time.sleep(1.0)  # hold the folder while the other tries
+    except DatasetError as exc:
+        results.put((seed, str(exc)))  # type: ignore[attr-defined]
+    finally:
+        store.close()
+
+
+def test_two_concurrent_claims_of_one_folder_exactly_one_wins(tmp_path: Path) -> None:
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    for trial in range(3):
+        out = tmp_path / f"t{trial}"
+        out.mkdir()
+        barrier, results = ctx.Barrier(2), ctx.Queue()
+        procs = [ctx.Process(target=_claim, args=(str(out), seed, barrier, results)) for seed in (0, 1)]
+        for p in procs:
+            p.start()
+        got = dict(results.get(timeout=60) for _ in procs)
+        for p in procs:
+            p.join(timeout=60)
+        winners = [s for s, r in got.items() if r == "won"]
+        assert len(winners) == 1, got
+        loser = 1 - winners[0]
+        assert "in use by another running sweep" in got[loser] or "holds another sweep" in got[loser]
+        with SampleStore(out / "samples.sqlite") as s:
+            assert s.meta()["seed"] == winners[0]
+        # once the winner is gone, the loser's design is still refused, by the options that made the store
+        with pytest.raises(DatasetError) as info:
+            run_design(space_filling(2, seed=loser), out, workers=1, resume=True)
+        assert f"--design space-filling --n 2 --seed {winners[0]} (2 samples)" in str(info.value)
+        assert f"this one is --design space-filling --n 2 --seed {loser}" in str(info.value)

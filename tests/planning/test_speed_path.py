@@ -158,3 +158,42 @@ def test_path_optimizer_keeps_one_workspace_per_shape() -> None:
     opt.plan(lane_change(speed=10.0), NORMAL)
     assert sorted(opt._qps) == [(201, 0.5), (561, 0.5)]
     assert opt.qp(561, 0.5).setups == 1
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"horizon": 1e6}, r"horizon / dt = 10000000 knots; at most 5000 are allowed"),
+        ({"horizon": float("nan")}, r"SpeedProblem.horizon must be a finite number. Got nan instead."),
+        ({"horizon": float("inf")}, r"SpeedProblem.horizon must be a finite number. Got inf instead."),
+        ({"dt": 0.0}, r"dt and horizon must be > 0; got dt=0.0"),
+        ({"v0": -1.0}, r"v0 and v_cruise must be >= 0 m/s"),
+        ({"s0": float("nan")}, r"SpeedProblem.s0 must be a finite number"),
+    ],
+)
+def test_speed_problem_guards(kwargs: dict[str, float], message: str) -> None:
+    from lcpersona.errors import PlanningError
+    from lcpersona.planning import SpeedProblem
+
+    args: dict[str, float] = {"s0": 0.0, "v0": 30.0, "v_cruise": 35.0, **kwargs}
+    with pytest.raises(PlanningError, match=message):
+        SpeedProblem(**args)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"length": 1e7}, r"length / ds = 20000000 knots; at most 20000 are allowed"),
+        ({"speed": -35.0}, r"PathProblem.speed must be >= 0 m/s. Got -35.0 instead."),
+        ({"speed": float("nan")}, r"PathProblem.speed must be a finite number. Got nan instead."),
+        ({"l0": float("inf")}, r"PathProblem.l0 must be a finite number. Got inf instead."),
+        ({"ds": 0.0}, r"ds and length must be > 0 m"),
+    ],
+)
+def test_path_problem_guards(kwargs: dict[str, float], message: str) -> None:
+    from lcpersona.errors import PlanningError
+    from lcpersona.planning import PathProblem
+
+    args: dict[str, float] = {"l0": 3.75, "speed": 35.0, "length": 280.0, "l_lower": -1.0, "l_upper": 1.0, **kwargs}
+    with pytest.raises(PlanningError, match=message):
+        PathProblem(**args)  # type: ignore[arg-type]

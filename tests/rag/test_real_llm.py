@@ -104,14 +104,16 @@ def test_generation_agents_for_real(server: str, embedded: EmbeddedClassifier, t
     gen = Generator([agent], agent, agent, embedded.embedder, existing=load_rag_dataset())
     configs = configurations(2, seed=3)
     counts = gen.run(configs, tmp_path)
-    assert counts["accepted"] + counts["ambiguous"] + counts["rejected"] == 2
-    lines = [json.loads(line) for f in ("accepted", "ambiguous", "rejected") if (tmp_path / f"{f}.jsonl").exists()
+    files = ("accepted", "ambiguous", "rejected", "failed")
+    assert sum(counts[f] for f in files) == 2
+    lines = [json.loads(line) for f in files if (tmp_path / f"{f}.jsonl").exists()
              for line in (tmp_path / f"{f}.jsonl").read_text().splitlines()]  # fmt: skip
     assert sorted(r["config"] for r in lines) == [0, 1]
     for r in lines:
         assert r["outcome"] in {"accepted", "ambiguous", "duplicate", "failed"}
         if r["outcome"] in {"accepted", "ambiguous"}:
             assert r["answer_label"] in STYLES and r["text"]
-    again = gen.run(configs, tmp_path)  # resumable: nothing is redone
-    assert again["skipped"] == 2 and again["accepted"] + again["ambiguous"] + again["rejected"] == 0
+    again = gen.run(configs, tmp_path)  # resumable: what finished is not redone, failures are retried
+    assert again["skipped"] == 2 - counts["failed"]
+    assert again["skipped"] + sum(again[f] for f in files) == 2
     agent.close()

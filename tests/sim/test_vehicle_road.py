@@ -112,3 +112,42 @@ def test_scenario_formats(tmp_path: Path) -> None:
     (tmp_path / "bad.yaml").write_text("ego: [unclosed")
     with pytest.raises(ScenarioError, match="not a valid YAML file"):
         load_scenario(tmp_path / "bad.yaml")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"control_dt": 0.0}, r"'control_dt' parameter of SimConfig must be a float in the range \[0.0001, 0.1\]"),
+        ({"control_dt": float("nan")}, r"'control_dt' parameter of SimConfig"),
+        ({"plan_period": 0.005}, r"plan_period \(0.005 s\) must be at least one control step \(0.01 s\)"),
+    ],
+)
+def test_sim_config_guards(kwargs: dict[str, float], message: str) -> None:
+    from lcpersona.errors import SimulationError
+    from lcpersona.sim.simulation import SimConfig
+
+    with pytest.raises(SimulationError, match=message):
+        SimConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def test_scenario_yaml_reads_exponent_numbers_and_rejects_overlaps(tmp_path: Path) -> None:
+    from lcpersona.sim.scenario import load_scenario
+
+    ok = tmp_path / "ok.yaml"
+    ok.write_text(
+        "duration: 1e2\nego: {lane: 0, s: 0, speed_kmh: 1.2e2}\ntraffic: [{lane: 0, s: 5e1, speed_kmh: 80}]\n"
+    )
+    sc = load_scenario(ok)
+    assert sc.duration == 100.0 and sc.ego.speed == pytest.approx(120 / 3.6) and sc.traffic[0].s == 50.0
+    two = tmp_path / "two.yaml"
+    two.write_text("ego: {lane: 0, s: 0, speed_kmh: 100}\ntraffic: [{lane: 1, s: 80, speed_kmh: 80}, "
+                   "{lane: 1, s: 80, speed_kmh: 90}]\n")  # fmt: skip
+    with pytest.raises(ScenarioError, match=r"vehicles 'V1' and 'V2' overlap at the start"):
+        load_scenario(two)
+    side = tmp_path / "side.yaml"  # beside each other in two lanes is fine
+    side.write_text("ego: {lane: 0, s: 0, speed_kmh: 100}\ntraffic: [{lane: 1, s: 0, speed_kmh: 80}]\n")
+    assert len(load_scenario(side).traffic) == 1
+    flag = tmp_path / "flag.yaml"
+    flag.write_text("ego: {lane: 0, s: 0, speed_kmh: 100}\nduration: true\n")
+    with pytest.raises(ScenarioError, match=r"'duration' must be a number in \[1, 3600\]. Got True instead."):
+        load_scenario(flag)

@@ -1,0 +1,190 @@
+"""Files in and out, done once for every command: atomic writes, checked reads, masked URLs.
+
+Every output lcpersona writes (traces, summaries, tables, figures, JSONL, caches) goes to a
+temporary file in the destination folder, is flushed and fsynced, and is then renamed over the
+destination: a reader (or a full disk, or a kill) sees the old file or the new one, never half of
+one. A write that fails raises :class:`~lcpersona.errors.OutputError` naming the path and the
+reason, and leaves nothing behind.
+
+Reads of user files go through :func:`read_text`, which turns a missing, unreadable, binary,
+non-UTF-8 or empty file into one error naming the file and what was wrong.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import re
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import IO, TypeVar
+from urllib.parse import urlsplit
+
+from lcpersona.errors import LcPersonaError, OutputError
+
+__all__ = [
+    "atomic_path",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "check_output_file",
+    "check_url",
+    "describe_os_error",
+    "mask_secrets",
+    "mask_url",
+    "prepare_output_dir",
+    "read_text",
+]
+
+E = TypeVar("E", bound=LcPersonaError)
+
+
+def describe_os_error(exc: OSError) -> str:
+    """'No space left on device' (the strerror, or the exception text when there is none)."""
+    if exc.errno == errno.ENOSPC:
+        return "no space left on device"
+    return (exc.strerror or str(exc) or type(exc).__name__).rstrip(".")
+
+
+def prepare_output_dir(path: str | Path, *, what: str = "output folder") -> Path:
+    """Create ``path`` (and its parents) as a writable folder; an existing file there, or a place
+    that cannot hold one, is an :class:`OutputError`."""
+    d = Path(path)
+    if d.exists() and not d.is_dir():
+        raise OutputError(f"{d}: the {what} is an existing file, not a folder; give a folder path.")
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{d}: cannot create the {what} ({describe_os_error(exc)}).") from None
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise OutputError(f"{d}: the {what} is not writable.")
+    return d
+
+
+def check_output_file(path: str | Path, *, what: str = "output file") -> Path:
+    """Check, before any work is done, that ``path`` can be written: its folder exists and is
+    writable and ``path`` is not a folder. Raise :class:`OutputError` otherwise."""
+    p = Path(path)
+    if p.is_dir():
+        raise OutputError(f"{p}: the {what} is an existing folder; give a file path.")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise OutputError(f"{p}: cannot write the {what} (its folder {parent} does not exist).")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{p}: cannot write the {what} (its folder {parent} is not writable).")
+    return p
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; on a clean exit it is fsynced and renamed to ``path``.
+
+    For writers that want a file name (``DataFrame.to_csv``, ``savefig``, ``faiss.write_index``).
+    On any error the temporary file is removed and ``path`` is untouched; an ``OSError`` becomes
+    an :class:`OutputError`.
+    """
+    dest = Path(path)
+    if dest.is_dir():
+        raise OutputError(f"{dest}: is a folder; cannot write a file there.")
+    parent = dest.parent
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=parent)
+    except OSError as exc:
+        raise OutputError(f"{dest}: cannot write ({describe_os_error(exc)}).") from None
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, dest)
+    except OSError as exc:
+        _unlink(tmp)
+        raise OutputError(f"{dest}: cannot write ({describe_os_error(exc)}).") from None
+    except BaseException:
+        _unlink(tmp)
+        raise
+
+
+def _unlink(p: Path) -> None:
+    with contextlib.suppress(OSError):
+        p.unlink()
+
+
+def _write(
+    path: str | Path, opener: Callable[[Path], IO[str]] | Callable[[Path], IO[bytes]], data: str | bytes
+) -> Path:
+    dest = Path(path)
+    with atomic_path(dest) as tmp, opener(tmp) as fh:
+        fh.write(data)  # type: ignore[arg-type]
+        fh.flush()
+    return dest
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically (see the module docstring)."""
+    return _write(path, lambda p: open(p, "w", encoding="utf-8"), text)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically."""
+    return _write(path, lambda p: open(p, "wb"), data)
+
+
+def read_text(path: str | Path, *, what: str, error: type[E], allow_empty: bool = False) -> str:
+    """The UTF-8 text of ``path``; raise ``error`` with one line naming the file when it is
+    missing, unreadable, a folder, binary (NUL bytes), not UTF-8, or (unless ``allow_empty``) empty."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except IsADirectoryError:
+        raise error(f"{p}: cannot read {what} (it is a folder).") from None
+    except OSError as exc:
+        raise error(f"{p}: cannot read {what} ({describe_os_error(exc)}).") from None
+    if b"\x00" in raw:
+        raise error(f"{p}: {what} is a binary file; expected UTF-8 text.")
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error(f"{p}: {what} is not UTF-8 text (invalid byte at offset {exc.start}).") from None
+    if not allow_empty and not text.strip():
+        raise error(f"{p}: {what} is empty.")
+    return text
+
+
+_USERINFO = re.compile(r"(?P<scheme>[a-zA-Z][a-zA-Z0-9+.-]*://)(?P<user>[^/@\s:]*)(?::[^/@\s]*)?@")
+_SECRET_PARAM = re.compile(r"(?i)\b(api[_-]?key|key|token|access[_-]?token|password|secret)=([^&\s\"']+)")
+_BEARER = re.compile(r"(?i)\b(bearer)\s+[A-Za-z0-9._~+/=-]{6,}")
+_KEYLIKE = re.compile(r"\b(sk|pk|rk)-[A-Za-z0-9_-]{8,}")
+
+
+def mask_secrets(text: str) -> str:
+    """``text`` with credentials masked: URL user-info, ``key=`` / ``token=`` query values, bearer
+    tokens and ``sk-...``-style keys become ``***``."""
+    out = _USERINFO.sub(lambda m: f"{m.group('scheme')}***@", text)
+    out = _SECRET_PARAM.sub(lambda m: f"{m.group(1)}=***", out)
+    out = _BEARER.sub(lambda m: f"{m.group(1)} ***", out)
+    return _KEYLIKE.sub(lambda m: f"{m.group(1)}-***", out)
+
+
+def mask_url(url: str) -> str:
+    """``url`` safe to print: user and password replaced by ``***``, secret query values masked."""
+    return mask_secrets(url)
+
+
+def check_url(url: str, *, what: str, error: type[E]) -> str:
+    """``url`` if it is an absolute http(s) URL with a host (and a valid port); else ``error``
+    with one line naming the (masked) URL and what is allowed."""
+    shown = mask_url(url)
+    try:
+        parts = urlsplit(url)
+        port = parts.port  # raises ValueError for a non-numeric or out-of-range port
+        host = parts.hostname
+    except ValueError as exc:
+        raise error(f"{what} {shown!r} is not a valid URL ({exc}); expected http(s)://HOST[:PORT][/PATH].") from None
+    if parts.scheme not in ("http", "https") or not host:
+        raise error(f"{what} {shown!r} is not a valid URL; expected http(s)://HOST[:PORT][/PATH].")
+    if port is not None and not (0 < port < 65536):
+        raise error(f"{what} {shown!r} has port {port}; allowed: 1..65535.")
+    return url

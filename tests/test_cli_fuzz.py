@@ -1,0 +1,174 @@
+"""Every CLI command fed malformed files, bytes and values: no traceback, exit code 2, one line on
+stderr naming the problem, nothing on stdout. Runs the real entry point (``lcpersona.cli.run``)."""
+
+from __future__ import annotations
+
+import json
+import random
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from lcpersona.cli import run
+from lcpersona.params import PAPER_TABLE
+
+Case = tuple[str, Callable[[Path], list[str]], str]
+
+
+def _file(tmp: Path, name: str, content: bytes) -> str:
+    p = tmp / name
+    p.write_bytes(content)
+    return str(p)
+
+
+BINARY = bytes(range(256)) * 4
+LATIN1 = "vitesse élevée, s'il vous plaît\n".encode("latin-1")
+_P = PAPER_TABLE[("normal", "L2")].to_dict()
+
+
+def _params(**over: object) -> bytes:
+    return json.dumps({**_P, **over}).encode()
+
+
+def _scenario(body: str) -> bytes:
+    return body.encode()
+
+
+SCENARIO_OK_HEAD = "ego: {lane: 0, s: 0, speed_kmh: 100}\n"
+
+# fmt: off
+CASES: list[Case] = [
+    # ---------------------------------------------------------------- presets
+    ("binary table", lambda t: ["presets", "--table", _file(t, "t.csv", BINARY)], "is a binary file"),
+    ("latin-1 table", lambda t: ["presets", "--table", _file(t, "t.csv", LATIN1)], "is not UTF-8 text"),
+    ("binary json table", lambda t: ["presets", "--table", _file(t, "t.json", BINARY)], "is a binary file"),
+    ("empty table", lambda t: ["presets", "--table", _file(t, "t.json", b"")], "is empty"),
+    ("table is a folder", lambda t: ["presets", "--table", str(t / "dir.json")], "it is a folder"),
+    ("table wrong json", lambda t: ["presets", "--table", _file(t, "t.json", b"[1, 2]")], "'rows' list"),
+    # ------------------------------------------------------------------- plan
+    ("nan speed", lambda t: ["plan", "--speed", "nan"], "Invalid value for '--speed'"),
+    ("inf speed", lambda t: ["plan", "--speed", "inf"], "Invalid value for '--speed'"),
+    ("negative speed", lambda t: ["plan", "--speed", "-35"], "Invalid value for '--speed'"),
+    ("unknown option", lambda t: ["plan", "--velocity", "3"], "No such option: --velocity"),
+    ("bad level", lambda t: ["plan", "--level", "L9"], "Unknown level 'L9'"),
+    # ------------------------------------------------------------------ drive
+    ("params bool", lambda t: ["drive", "--params", _file(t, "p.json", _params(w_s=True))], "'w_s' parameter"),
+    ("params nan", lambda t: ["drive", "--params", _file(t, "p.json", _params(w_l="nan"))], "'w_l' parameter"),
+    ("params binary", lambda t: ["drive", "--params", _file(t, "p.json", BINARY)], "is a binary file"),
+    ("params latin-1", lambda t: ["drive", "--params", _file(t, "p.json", LATIN1)], "is not UTF-8 text"),
+    ("scenario binary", lambda t: ["drive", "--scenario", _file(t, "s.yaml", BINARY)], "is a binary file"),
+    ("scenario empty", lambda t: ["drive", "--scenario", _file(t, "s.yaml", b"\n")], "is empty"),
+    ("scenario not yaml", lambda t: ["drive", "--scenario", _file(t, "s.yaml", b"a: [1, 2\n")], "not a valid YAML"),
+    ("scenario bad suffix", lambda t: ["drive", "--scenario", _file(t, "s.txt", b"x")], "unsupported scenario"),
+    (
+        "scenario overlap",
+        lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
+            SCENARIO_OK_HEAD + "traffic: [{lane: 0, s: 60, speed_kmh: 80}, {lane: 0, s: 62, speed_kmh: 80}]\n"))],
+        "overlap at the start",
+    ),
+    (
+        "car on the ego",
+        lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
+            SCENARIO_OK_HEAD + "traffic: [{lane: 0, s: 1, speed_kmh: 80}]\n"))],
+        "vehicles the ego and 'V1' overlap",
+    ),
+    (
+        "scenario bool",
+        lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
+            "ego: {lane: 0, s: 0, speed_kmh: true}\n"))],
+        "'ego.speed_kmh' must be a number",
+    ),
+    ("out under /proc", lambda t: ["drive", "--out", "/proc/lcpersona/x"], "cannot create the output folder"),
+    ("out is a file", lambda t: ["drive", "--out", _file(t, "f", b"x")], "is an existing file, not a folder"),
+    (
+        "llm backend bad url",
+        lambda t: ["drive", "--command", "hurry", "--backend", "openai", "--base-url", "http://[::1"],
+        "is not a valid URL",
+    ),
+    # ------------------------------------------------------------------ sweep
+    ("design binary", lambda t: ["sweep", "--design", "file", "--design-file", _file(t, "d.csv", BINARY),
+                                 "--out", str(t / "o")], "is a binary file"),
+    ("design latin-1", lambda t: ["sweep", "--design", "file", "--design-file", _file(t, "d.csv", LATIN1),
+                                  "--out", str(t / "o")], "is not UTF-8 text"),
+    ("design empty", lambda t: ["sweep", "--design", "file", "--design-file", _file(t, "d.json", b""),
+                                "--out", str(t / "o")], "is empty"),
+    ("huge factorial", lambda t: ["sweep", "--design", "factorial", "--factors",
+                                  "w_s,w_v,w_a,w_j,a_min,a_max,w_l,w_dl,w_ddl,w_dddl,delta_adc,dl_max",
+                                  "--out", str(t / "o")], "at most 1,000,000 are allowed"),
+    ("huge n", lambda t: ["sweep", "--n", "50000000", "--out", str(t / "o")], "Invalid value for '--n'"),
+    ("unknown factor", lambda t: ["sweep", "--design", "factorial", "--factors", "w_q", "--out", str(t / "o")],
+     "Unknown parameter(s) w_q"),
+    ("sweep out is a file", lambda t: ["sweep", "--n", "1", "--out", _file(t, "f", b"x")], "not a folder"),
+    ("sweep out in /proc", lambda t: ["sweep", "--n", "1", "--out", "/proc/lcp/x"], "cannot create"),
+    ("bad scheduler", lambda t: ["sweep", "--n", "1", "--out", str(t / "o"), "--scheduler", "::nonsense::"],
+     "bad Dask scheduler address"),
+    # --------------------------------------------------------------- classify
+    ("input binary", lambda t: ["classify", "--input", _file(t, "c.txt", BINARY)], "is a binary file"),
+    ("input latin-1", lambda t: ["classify", "--input", _file(t, "c.txt", LATIN1)], "is not UTF-8 text"),
+    ("input empty", lambda t: ["classify", "--input", _file(t, "c.txt", b"")], "is empty"),
+    ("input blank lines", lambda t: ["classify", "--input", _file(t, "c.txt", b"\n \n")], "is empty"),
+    ("input jsonl garbage", lambda t: ["classify", "--input", _file(t, "c.jsonl", b"{oops\n")], "not a JSON object"),
+    ("input missing", lambda t: ["classify", "--input", str(t / "none.txt")], "No such file or directory"),
+    ("output in /proc", lambda t: ["classify", "--input", _file(t, "c.txt", b"hurry up\n"), "--output",
+                                   "/proc/lcp/out.jsonl"], "does not exist"),
+    ("output is a folder", lambda t: ["classify", "--input", _file(t, "c.txt", b"hurry up\n"), "--output",
+                                      str(t / "dir.json")], "is an existing folder"),
+    ("bad base url", lambda t: ["classify", "hurry", "--backend", "openai", "--base-url", "http://[::1"],
+     "is not a valid URL"),
+    ("url with password", lambda t: ["classify", "hurry", "--backend", "openai", "--base-url",
+                                     "http://bob:hunter2@host:99999/v1"], "http://***@host:99999/v1"),
+    ("unknown backend", lambda t: ["classify", "hurry", "--backend", "gpt"], "Unknown backend 'gpt'"),
+    ("nan timeout", lambda t: ["classify", "hurry", "--timeout", "nan"], "Invalid value for '--timeout'"),
+    ("empty command", lambda t: ["classify", "   "], "The command is empty"),
+    # ------------------------------------------------------------------- eval
+    ("no sets", lambda t: ["eval", "--sets", ",", "--out", str(t / "e")], "names no set"),
+    ("no modes", lambda t: ["eval", "--modes", " , ", "--out", str(t / "e")], "names no mode"),
+    ("eval out is a file", lambda t: ["eval", "--out", _file(t, "f", b"x")], "is an existing file"),
+    # -------------------------------------------------------------------- rag
+    ("export into /proc", lambda t: ["rag", "export", "--out", "/proc/lcp/r.jsonl"], "does not exist"),
+    ("export onto a folder", lambda t: ["rag", "export", "--out", str(t / "dir.json")], "is an existing folder"),
+    ("bad agent", lambda t: ["rag", "generate", "--question-agent", "gpt4", "--answer-agent", "openai:m@http://h",
+                             "--validation-agent", "openai:m@http://h", "--out", str(t / "g")], "Bad agent 'gpt4'"),
+    ("agent bad url", lambda t: ["rag", "generate", "--question-agent", "openai:m@http://[::1", "--answer-agent",
+                                 "openai:m@http://h", "--validation-agent", "openai:m@http://h",
+                                 "--out", str(t / "g")], "is not a valid URL"),
+    ("generate out is a file", lambda t: ["rag", "generate", "--question-agent", "openai:m@http://h",
+                                          "--answer-agent", "openai:m@http://h", "--validation-agent",
+                                          "openai:m@http://h", "--out", _file(t, "f", b"x")], "not a folder"),
+]
+# fmt: on
+
+
+@pytest.mark.parametrize(("name", "argv", "needle"), CASES, ids=[c[0] for c in CASES])
+def test_bad_input_is_one_line_and_exit_2(
+    name: str, argv: Callable[[Path], list[str]], needle: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "dir.json").mkdir()
+    code = run(argv(tmp_path))
+    out, err = capsys.readouterr()
+    assert code == 2, (out, err)
+    assert "Traceback" not in out + err
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("Error: "), err
+    assert needle in lines[0], lines[0]
+    assert "hunter2" not in err
+
+
+def test_random_bytes_never_give_a_traceback(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rng = random.Random(0)
+    for i in range(30):
+        blob = bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300)))
+        suffix = rng.choice([".json", ".csv", ".yaml", ".toml", ".txt", ".jsonl"])
+        path = _file(tmp_path, f"f{i}{suffix}", blob)
+        for argv in (
+            ["presets", "--table", path],
+            ["drive", "--params", path],
+            ["drive", "--scenario", path],
+            ["sweep", "--design", "file", "--design-file", path, "--out", str(tmp_path / "o")],
+        ):
+            code = run(argv)
+            out, err = capsys.readouterr()
+            assert code == 2 and out == "" and "Traceback" not in err, (argv, err)
+            assert len(err.strip().splitlines()) == 1 and err.startswith("Error: "), (argv, err)

@@ -1,0 +1,119 @@
+"""A full disk: every output is either complete or absent, and the error is one line.
+
+Where the test can mount a small tmpfs (root on Linux) the disk is really full; elsewhere ENOSPC
+is injected at the write call (the fsync of the temporary file)."""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import json
+import os
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from lcpersona.cli import run
+from lcpersona.dataset.design import space_filling
+from lcpersona.dataset.report import write_outputs
+from lcpersona.dataset.runner import run_design
+from lcpersona.dataset.store import SampleStore
+from lcpersona.errors import OutputError
+
+
+@contextlib.contextmanager
+def small_disk(path: Path, size: str, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
+    """A folder on a ``size`` tmpfs, or (where mounting is not allowed) a folder whose writes fail
+    with ENOSPC once ``size`` bytes are written."""
+    path.mkdir()
+    mounted = False
+    if os.geteuid() == 0:
+        res = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+                             capture_output=True, check=False)  # fmt: skip
+        mounted = res.returncode == 0
+    if not mounted:
+        limit = int(size.rstrip("k")) * 1024
+        real_fsync = os.fsync
+
+        def fsync(fd: int) -> None:
+            if os.fstat(fd).st_size > limit:
+                raise OSError(errno.ENOSPC, "No space left on device")
+            real_fsync(fd)
+
+        monkeypatch.setattr(os, "fsync", fsync)
+    try:
+        yield path
+    finally:
+        if mounted:
+            subprocess.run(["umount", "-l", str(path)], check=False)
+
+
+def _complete_or_absent(folder: Path) -> None:
+    names = {p.name for p in folder.iterdir()}
+    assert not [n for n in names if n.endswith(".tmp")], names
+    if "trace.csv" in names:
+        text = (folder / "trace.csv").read_text()
+        assert text.endswith("\n") and len(pd.read_csv(folder / "trace.csv")) > 100
+    if "figure.png" in names:
+        assert (folder / "figure.png").read_bytes()[-8:-4] == b"IEND"
+    if "summary.json" in names:
+        json.loads((folder / "summary.json").read_text())
+
+
+def test_drive_on_a_full_disk(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with small_disk(tmp_path / "disk", "64k", monkeypatch) as disk:
+        out = disk / "run"
+        code = run(["drive", "--style", "aggressive", "--level", "L3", "--out", str(out)])
+        _, err = capsys.readouterr()
+        assert code == 2
+        assert err.strip().splitlines() == [f"Error: {out / 'trace.csv'}: cannot write (no space left on device)."]
+        _complete_or_absent(out)
+        assert not (out / "summary.json").exists()  # the summary is written last: the run is not complete
+
+
+def test_classify_batch_output_on_a_full_disk(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    commands = tmp_path / "c.txt"
+    commands.write_text("\n".join(f"please drive a bit faster, request {i}" for i in range(300)) + "\n")
+    with small_disk(tmp_path / "disk", "16k", monkeypatch) as disk:
+        out = disk / "out.jsonl"
+        out.write_text('{"old": true}\n')
+        code = run(["classify", "--input", str(commands), "--output", str(out)])
+        _, err = capsys.readouterr()
+        assert code == 2
+        assert err.strip() == f"Error: {out}: cannot write (no space left on device)."
+        assert out.read_text() == '{"old": true}\n'  # the old file is untouched
+        assert sorted(p.name for p in disk.iterdir()) == ["out.jsonl"]
+
+
+def test_sweep_outputs_on_a_full_disk_are_complete_or_absent(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    run_design(space_filling(12, seed=3), tmp_path / "sweep", workers=2)
+    with SampleStore(tmp_path / "sweep" / "samples.sqlite") as s:
+        frame = s.frame()
+    analysis = None  # 12 samples are too few for the clustering; the tables are tested elsewhere
+    calls = {"n": 0}
+    real_fsync = os.fsync
+
+    def fsync(fd: int) -> None:  # the 3rd output finds the disk full
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_fsync(fd)
+
+    out = tmp_path / "out"
+    monkeypatch.setattr(os, "fsync", fsync)
+    with pytest.raises(OutputError, match=r"cannot write \(no space left on device\)"):
+        write_outputs(frame, analysis, out)
+    monkeypatch.undo()
+    names = {p.name for p in out.iterdir()}
+    assert not [n for n in names if ".tmp" in n]
+    assert names == {"samples.csv", "samples.parquet"}  # two complete outputs, no summary, nothing torn
+    assert len(pd.read_csv(out / "samples.csv")) == 12 and len(pd.read_parquet(out / "samples.parquet")) == 12
+    summary = write_outputs(frame, analysis, out)  # with space again: everything, summary last
+    assert json.loads((out / "summary.json").read_text()) == json.loads(json.dumps(summary))
