@@ -3,7 +3,9 @@
 vs warm (update + warm start from the last solution advanced by one cycle, as the simulator
 re-plans; ``*_plain``: from the last solution as it is), Apollo as shipped (its settings and
 1/10/100 scaling, set up every cycle), and the speed QP written in cvxpy the way a Python user
-would (re-built every cycle). All variants run interleaved in one process, so the ratios compare like
+would (re-built every cycle) and the way a careful one would (``cvxpy_dpp``: built once with
+Parameters, DPP, OSQP warm start). Apollo-as-shipped path solves that end inaccurate or at its
+0.09 s time limit are counted. All variants run interleaved in one process, so the ratios compare like
 with like on a noisy machine.
 
     python benchmarks/planning.py [--cycles 60] [--json]
@@ -77,6 +79,46 @@ def cvxpy_speed(problem: SpeedProblem) -> float:
     return float(prob.value)
 
 
+class CvxpyDppSpeed:
+    """The strongest baseline a Python user would write: the same speed QP built once in cvxpy with
+    Parameters (DPP: cvxpy canonicalises once and only re-fills the numbers), solved by OSQP with
+    cvxpy's warm start."""
+
+    def __init__(self, n: int, dt: float) -> None:
+        import cvxpy as cp
+
+        self.s, self.v, self.a = cp.Variable(n), cp.Variable(n), cp.Variable(n)
+        self.init = cp.Parameter(3)
+        self.s_upper, self.s_ref = cp.Parameter(n), cp.Parameter(n)
+        s, v, a = self.s, self.v, self.a
+        cost = (
+            PARAMS.w_s * cp.sum_squares(s - self.s_ref)
+            + PARAMS.w_v * cp.sum_squares(v - min(V, 36.1))
+            + PARAMS.w_a * cp.sum_squares(a)
+            + PARAMS.w_j * cp.sum_squares(cp.diff(a)) / dt**2
+        )
+        cons = [
+            s[0] == self.init[0], v[0] == self.init[1], a[0] == self.init[2],
+            v[1:] == v[:-1] + dt / 2 * (a[:-1] + a[1:]),
+            s[1:] == s[:-1] + dt * v[:-1] + dt**2 / 3 * a[:-1] + dt**2 / 6 * a[1:],
+            s >= self.init[0], s <= self.s_upper, v >= 0, v <= 36.1,
+            a >= PARAMS.a_min, a <= PARAMS.a_max,
+            cp.diff(a) >= -4.0 * dt, cp.diff(a) <= 2.0 * dt,
+        ]  # fmt: skip
+        self.prob = cp.Problem(cp.Minimize(cost), cons)
+        assert self.prob.is_dpp()
+
+    def solve(self, problem: SpeedProblem) -> float:
+        import cvxpy as cp
+
+        assert problem.s_upper is not None and problem.s_ref is not None
+        self.init.value = np.array([problem.s0, problem.v0, problem.a0])
+        self.s_upper.value = np.asarray(problem.s_upper)
+        self.s_ref.value = np.asarray(problem.s_ref)
+        self.prob.solve(solver=cp.OSQP, warm_start=True)
+        return float(self.prob.value)
+
+
 T = TypeVar("T")
 
 
@@ -103,9 +145,13 @@ def run(cycles: int) -> dict[str, float]:
         "speed_apollo",
         "path_apollo",
         "cvxpy",
+        "cvxpy_dpp",
     )
     times: dict[str, list[float]] = {k: [] for k in names}
     cvxpy_speed(speed_problem((0.0, V, 0.0), 0))  # import and first build, untimed
+    dpp = CvxpyDppSpeed(71, 0.1)
+    dpp.solve(speed_problem((0.0, V, 0.0), 0))  # canonicalisation, untimed
+    apollo_not_solved = {"solved_inaccurate": 0, "time_limit_reached": 0, "other": 0}
     s_state = (0.0, V, 0.0)
     l_state = (3.75, 0.0, 0.0)
     for k in range(cycles):
@@ -118,7 +164,12 @@ def run(cycles: int) -> dict[str, float]:
             raise SystemExit(f"cycle {k}: speed {sw.status.value}, path {pw.status.value}")
         times["speed_plain"].append(timed(partial(plain_speed.plan, sp_, PARAMS))[0])
         times["speed_apollo"].append(timed(partial(apollo_speed.plan, sp_, PARAMS))[0])
-        times["path_apollo"].append(timed(partial(apollo_path.plan, pp, PARAMS))[0])
+        t_pa, pa = timed(partial(apollo_path.plan, pp, PARAMS))
+        times["path_apollo"].append(t_pa)
+        if pa.status.value != "solved":
+            key = pa.status.value if pa.status.value in apollo_not_solved else "other"
+            apollo_not_solved[key] += 1
+        times["cvxpy_dpp"].append(timed(partial(dpp.solve, sp_))[0])
         times["speed_warm"].append(t_sw)
         times["speed_cold"].append(t_sc)
         times["path_warm"].append(t_pw)
@@ -145,6 +196,11 @@ def run(cycles: int) -> dict[str, float]:
         "cvxpy_vs_ours": round(med["cvxpy"] / med["speed_warm"], 2),
         "speed_ms_warm_plain": round(med["speed_plain"], 4),
         "cvxpy_vs_ours_plain": round(med["cvxpy"] / med["speed_plain"], 2),
+        "cvxpy_dpp_ms": round(med["cvxpy_dpp"], 4),
+        "cvxpy_dpp_vs_ours": round(med["cvxpy_dpp"] / med["speed_warm"], 2),
+        "apollo_path_inaccurate": apollo_not_solved["solved_inaccurate"],
+        "apollo_path_time_limit": apollo_not_solved["time_limit_reached"],
+        "apollo_path_other_failures": apollo_not_solved["other"],
         "cycles": cycles,
     }
 

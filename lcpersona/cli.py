@@ -168,6 +168,9 @@ def drive(
     fallback: Annotated[
         bool, typer.Option("--fallback", help="With an LLM backend: use the embedded interpreter if the LLM fails.")
     ] = False,
+    vehicle: Annotated[
+        str, typer.Option(help="Vehicle model: kinematic (default) or dynamic (single track with tyres).")
+    ] = "kinematic",
 ) -> None:
     """Drive the scenario with one parameter set and report the lane-change KPIs.
 
@@ -178,8 +181,9 @@ def drive(
     from lcpersona.params import PAPER_TABLE, Level, Style, StyleParams, StyleTable
     from lcpersona.sim.kpi import evaluate
     from lcpersona.sim.scenario import DEFAULT_SCENARIO, load_scenario
-    from lcpersona.sim.simulation import simulate
+    from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
 
+    config = SimConfig(model=VehicleModel.parse(vehicle))
     interpretation = None
     if command_text is not None:
         clf = _interpreter(backend, "rag", model, base_url, 3, fallback, 30.0)
@@ -195,7 +199,7 @@ def drive(
     p = StyleParams.load(params) if params else (StyleTable.load(table) if table else PAPER_TABLE)[st, lv]
     sc = load_scenario(scenario) if scenario else DEFAULT_SCENARIO
     out_dir = prepare_output_dir(out, what="output folder") if out else None
-    result = simulate(p, sc)
+    result = simulate(p, sc, config)
     rep = evaluate(result)
     summary = {k: (None if v != v else round(v, 4)) for k, v in rep.summary.items()}
     data = {
@@ -204,6 +208,7 @@ def drive(
         "table": (table or "paper") if not params else None,
         "params": p.to_dict(),
         "scenario": sc.name,
+        "vehicle": config.model.value,
         "valid": rep.valid,
         "invalid_reason": rep.invalid_reason or None,
         "lane_changes": [
@@ -267,6 +272,7 @@ def sweep(
     stall_timeout: Annotated[
         float, typer.Option(min=1.0, callback=finite, help="Give up when no sample finishes for this long [s].")
     ] = 600.0,
+    vehicle: Annotated[str, typer.Option(help="Vehicle model of every sample: kinematic or dynamic.")] = "kinematic",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Sweep the 12 parameters, cluster the behaviours into styles and rank their intensity."""
@@ -305,7 +311,7 @@ def sweep(
     try:
         stats = run_design(
             d, out, workers=workers, executor="dask" if (scheduler or dask_local) else "local",
-            scheduler=scheduler, resume=resume, progress=progress, stall_timeout=stall_timeout,
+            scheduler=scheduler, resume=resume, progress=progress, stall_timeout=stall_timeout, vehicle=vehicle,
         )  # fmt: skip
     except KeyboardInterrupt:
         bar.close()

@@ -91,9 +91,13 @@ class Design:
         return StyleParams(**self.samples[i])
 
 
-def design_hash(design: Design) -> str:
-    """A fingerprint of the design's samples (order included)."""
-    text = json.dumps([[s[n] for n in PARAM_NAMES] for s in design.samples])
+def design_hash(design: Design, *, vehicle: str = "kinematic") -> str:
+    """A fingerprint of the design's samples (order included) and of what runs them (the vehicle
+    model; the kinematic default keeps the fingerprints of stores made before the option)."""
+    rows: list[Any] = [[s[n] for n in PARAM_NAMES] for s in design.samples]
+    if vehicle != "kinematic":
+        rows.append(vehicle)
+    text = json.dumps(rows)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -23,7 +23,7 @@ from lcpersona.files import prepare_output_dir
 from lcpersona.params import PARAM_NAMES, StyleParams
 from lcpersona.runners import TaskRunner
 from lcpersona.sim.kpi import KPI_NAMES, evaluate
-from lcpersona.sim.simulation import simulate
+from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
 
 __all__ = ["SweepStats", "run_design", "run_sample", "sample_seed"]
 
@@ -33,17 +33,20 @@ def sample_seed(seed: int, index: int) -> int:
     return (seed * 1_000_003 + index * 7_919) % (2**31 - 1)
 
 
-def run_sample(payload: tuple[int, dict[str, float], int]) -> dict[str, Any]:
+Payload = tuple[int, dict[str, float], int, str]
+
+
+def run_sample(payload: Payload) -> dict[str, Any]:
     """Run one sample (id, parameters, seed) and return its stored row. Top-level so worker
     processes and Dask can import it."""
     from lcpersona import __version__
 
-    idx, values, seed = payload
+    idx, values, seed, model = payload
     t0 = time.perf_counter()
     params = StyleParams(**values)
     row: dict[str, Any] = {"id": idx, **values, "seed": seed, "version": __version__}
     try:
-        report = evaluate(simulate(params))
+        report = evaluate(simulate(params, config=SimConfig(model=VehicleModel.parse(model))))
     except SimulationError as exc:  # the run could not start (e.g. no first plan): an invalid sample
         row.update(valid=0, reason=f"planning failure ({exc})", n_lane_changes=0, wall_s=time.perf_counter() - t0)
         return row
@@ -70,8 +73,8 @@ class SweepStats:
     retried: int = 0
 
 
-def _payloads(design: Design, todo: list[int]) -> list[tuple[int, dict[str, float], int]]:
-    return [(i, {n: design.samples[i][n] for n in PARAM_NAMES}, sample_seed(design.seed, i)) for i in todo]
+def _payloads(design: Design, todo: list[int], model: str) -> list[Payload]:
+    return [(i, {n: design.samples[i][n] for n in PARAM_NAMES}, sample_seed(design.seed, i), model) for i in todo]
 
 
 def run_design(
@@ -84,6 +87,7 @@ def run_design(
     resume: bool = False,
     progress: Callable[[int, int], None] | None = None,
     stall_timeout: float = 600.0,
+    vehicle: str = "kinematic",
 ) -> SweepStats:
     """Run every sample of ``design`` not yet in ``out/samples.sqlite``.
 
@@ -94,11 +98,14 @@ def run_design(
         resume: finish a sweep that the store already holds part of.
         progress: called with (done, total) after every stored sample.
         stall_timeout: give up when no sample finishes for this long [s].
+        vehicle: the vehicle model every sample runs with (``kinematic`` or ``dynamic``); part of
+            what the store holds, so a resume with another model is refused.
     """
     from lcpersona import __version__
 
     n_workers = workers or os.cpu_count() or 1
-    runner: TaskRunner[tuple[int, dict[str, float], int], dict[str, Any]] = TaskRunner(
+    model = VehicleModel.parse(vehicle).value
+    runner: TaskRunner[Payload, dict[str, Any]] = TaskRunner(
         run_sample, workers=n_workers, executor=executor, scheduler=scheduler, stall_timeout=stall_timeout
     )
     t0 = time.perf_counter()
@@ -106,13 +113,13 @@ def run_design(
     store = SampleStore(Path(out) / "samples.sqlite")
     try:
         store.claim(
-            {"design_hash": design_hash(design), "kind": design.kind, "seed": design.seed, "n": len(design),
-             "description": design.description, "version": __version__},
+            {"design_hash": design_hash(design, vehicle=model), "vehicle": model, "kind": design.kind,
+             "seed": design.seed, "n": len(design), "description": design.description, "version": __version__},
             resume=resume,
         )  # fmt: skip
         done = store.done_ids()
         todo = [i for i in range(len(design)) if i not in done]
-        payloads = _payloads(design, todo)
+        payloads = _payloads(design, todo, model)
         n_done = len(design) - len(todo)
         if progress:
             progress(n_done, len(design))

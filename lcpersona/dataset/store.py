@@ -42,6 +42,8 @@ def describe_design(meta: dict[str, Any]) -> str:
     if isinstance(desc, dict) and desc.get("file"):
         parts.append(f"--design-file {desc['file']}")
     parts.append(f"--seed {meta.get('seed', '?')}")
+    if meta.get("vehicle", "kinematic") != "kinematic":
+        parts.append(f"--vehicle {meta['vehicle']}")
     return " ".join(parts) + f" ({meta.get('n', '?')} samples)"
 
 

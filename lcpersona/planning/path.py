@@ -180,6 +180,8 @@ class PathOptimizer(QPWorkspaces):
 
     DEFAULT_SETTINGS = PATH_SETTINGS
     APOLLO_SETTINGS = APOLLO_PATH_SETTINGS
+    #: Apollo master's path problem writes the jerk coupling in the upper triangle: exact.
+    APOLLO_EXACT_JERK = True
 
     def spec(self, problem: PathProblem, params: StyleParams) -> PiecewiseJerkSpec:
         n = problem.n

@@ -586,6 +586,8 @@ class QPWorkspaces:
     #: Settings of a subclass's default and of Apollo as shipped.
     DEFAULT_SETTINGS: OsqpSettings = APOLLO_SPEED_SETTINGS
     APOLLO_SETTINGS: OsqpSettings = APOLLO_SPEED_SETTINGS
+    #: Whether Apollo's own version of this problem has the exact jerk cost.
+    APOLLO_EXACT_JERK: bool = False
 
     def __init__(
         self,
@@ -603,10 +605,13 @@ class QPWorkspaces:
         self.last_solution: PiecewiseJerkSolution | None = None
 
     @classmethod
-    def apollo(cls, *, exact_jerk: bool = False) -> Self:
-        """Apollo as shipped: its OSQP settings, its 1/10/100 block scaling, a fresh workspace
-        every call and (by default) its as-shipped jerk cost."""
-        return cls(exact_jerk=exact_jerk, settings=cls.APOLLO_SETTINGS, warm_start=False, scale=APOLLO_SCALE)
+    def apollo(cls, *, exact_jerk: bool | None = None) -> Self:
+        """Apollo as shipped (master, ``modules/planning/planning_base/math/piecewise_jerk``): its OSQP
+        settings, its 1/10/100 block scaling, a fresh workspace every call and the jerk cost of that
+        version (``APOLLO_EXACT_JERK``: the speed problem still writes the coupling into the lower
+        triangle, 2x too large; the path problem writes it into the upper triangle, exactly)."""
+        exact = cls.APOLLO_EXACT_JERK if exact_jerk is None else exact_jerk
+        return cls(exact_jerk=exact, settings=cls.APOLLO_SETTINGS, warm_start=False, scale=APOLLO_SCALE)
 
     def qp(self, n: int, step: float) -> PiecewiseJerkQP:
         key = (n, round(step, 9))

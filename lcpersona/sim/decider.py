@@ -10,6 +10,9 @@ from lcpersona.sim.traffic import VehicleSnapshot
 
 __all__ = ["Decision", "LaneChangeDecider", "is_clear"]
 
+#: A slower vehicle closer than this ahead blocks the lane whatever the closing speed [m].
+QUEUE_GAP = 25.0
+
 
 def is_clear(
     ego_s: float, ego_v: float, ego_length: float, others: list[VehicleSnapshot], lane_lo: float, lane_hi: float
@@ -62,12 +65,14 @@ class LaneChangeDecider:
         return is_clear(s, v, self.ego_length, others, lo, hi)
 
     def _blocked(self, lane: int, s: float, v: float, others: list[VehicleSnapshot]) -> bool:
+        """A slower vehicle ahead in ``lane`` that the car reaches within ``trigger_ttc``, or that it
+        already queues behind (within QUEUE_GAP, e.g. stopped behind a broken-down car)."""
         lo, hi = self.road.lane_bounds(lane)
         for o in others:
             if lo <= o.l < hi and o.s > s and o.v < self.cruise - 0.5:
                 gap = o.s - s - (o.length + self.ego_length) / 2
                 closing = max(v - o.v, 1e-3)
-                if gap / closing < self.config.trigger_ttc:
+                if gap / closing < self.config.trigger_ttc or gap < QUEUE_GAP:
                     return True
         return False
 

@@ -15,9 +15,12 @@ import numpy.typing as npt
 
 from lcpersona.sim.simulation import SimResult
 
-__all__ = ["EPS", "KPI_NAMES", "LaneChangeEvent", "RunReport", "evaluate", "lane_change_events"]
+__all__ = ["EPS", "KPI_NAMES", "MAX_STABLE_SIDESLIP", "LaneChangeEvent", "RunReport", "evaluate", "lane_change_events"]
 
 EPS = 0.1  # [m]
+#: Sideslip of the centre of gravity beyond which a run leaves the stable region [rad] (about 5.7 deg;
+#: a motorway lane change stays below 0.02 rad: docs/simulation.md).
+MAX_STABLE_SIDESLIP = 0.1
 #: Per-event KPIs, in the order of the paper's clustering features.
 KPI_NAMES: tuple[str, ...] = (
     "T_lc",
@@ -121,8 +124,9 @@ def _collision(result: SimResult) -> str:
 
 def evaluate(result: SimResult, *, min_lane_changes: int = 1, eps: float = EPS) -> RunReport:
     """Events, KPI means and validity. Reasons, checked in this order: collision, road-boundary
-    violation, planning failure, no lane change, incomplete lane change, speed-tracking failure,
-    repeated corrections."""
+    violation, beyond the tyre limit (|a_y| > mu g of the chassis), unstable sideslip, planning
+    failure (cycles on a fallback plan), no lane change, incomplete lane change, speed-tracking
+    failure, repeated corrections."""
     tr = result.trace
     events, incomplete = lane_change_events(result, eps)
     reason = _collision(result)
@@ -133,8 +137,25 @@ def evaluate(result: SimResult, *, min_lane_changes: int = 1, eps: float = EPS) 
         out = np.flatnonzero((l - half < lo) | (l + half > hi))
         if out.size:
             reason = f"road-boundary violation at t = {tr['t'].iloc[out[0]]:.2f} s"
+    if not reason:
+        ay = np.abs(tr["a_y"].to_numpy())
+        limit = result.friction_limit
+        over = np.flatnonzero(ay > limit)
+        if over.size:
+            reason = (
+                f"beyond the tyre limit (|a_y| = {ay[over[0]]:.2f} m/s^2 > mu g = {limit:.2f} m/s^2 "
+                f"at t = {tr['t'].iloc[over[0]]:.2f} s)"
+            )
+    if not reason:
+        beta = np.abs(tr["beta"].to_numpy())
+        out_b = np.flatnonzero(beta > MAX_STABLE_SIDESLIP)
+        if out_b.size:
+            reason = (
+                f"unstable sideslip (|beta| = {beta[out_b[0]]:.3f} rad > {MAX_STABLE_SIDESLIP} rad "
+                f"at t = {tr['t'].iloc[out_b[0]]:.2f} s)"
+            )
     if not reason and result.plan_failures:
-        reason = f"planning failure ({result.plan_failures} of {result.plan_cycles} cycles)"
+        reason = f"planning failure ({result.plan_failures} of {result.plan_cycles} cycles on a fallback plan)"
     if not reason and len(events) + incomplete < min_lane_changes:
         reason = "no lane change"
     if not reason and incomplete:

@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from lcpersona.params import StyleParams
-from lcpersona.planning import PathOptimizer, PathProblem, SpeedOptimizer, SpeedProblem, lane_change_corridor
+from lcpersona.planning import PathOptimizer, PathPlan, PathProblem, SpeedOptimizer, SpeedProblem, lane_change_corridor
 from lcpersona.planning.path import LateralWeightScaling, path_horizon
 from lcpersona.sim.road import Road
 from lcpersona.sim.traffic import VehicleSnapshot
@@ -25,6 +25,18 @@ __all__ = ["Plan", "PlanStart", "Planner"]
 FloatArray = npt.NDArray[np.float64]
 
 FOLLOW_MIN_GAP = 5.0  # [m] hard gap to the car ahead (bumper to bumper)
+#: Gap kept to a standing vehicle [m] (Apollo's max_stop_distance_obstacle): room to pull out around it.
+STOP_GAP = 10.0
+#: Floor of the speed that scales the path weights [m/s]: below it a pull-out from standstill would be
+#: planned with near-zero lateral weights (a kink the car cannot follow without overshooting).
+MIN_WEIGHT_SPEED = 5.0
+FOOTPRINT_POINTS = 7  # points on the car's centre line for the ST footprint check
+PATH_BUFFER = 0.5  # [m] lateral and longitudinal clearance of a carved-out vehicle in the path bounds
+#: Curvature speed limit: sqrt(a_lat_max / |kappa|) [m/s^2]. 4 m/s^2 is about 0.4 g, above every
+#: paper preset's lane change (max 3.5 m/s^2), so on a straight road it only acts in tight manoeuvres.
+MAX_LATERAL_ACCELERATION = 4.0
+COMFORT_DECELERATION = -2.0  # [m/s^2] the curvature limit never asks for more braking than this
+CURVATURE_EVERY = 10  # evaluate the reference line's curvature every 10 knots (5 m), interpolate
 FOLLOW_HEADWAY = 1.0  # [s] time gap the reference keeps behind a car ahead
 LATERAL_MARGIN = 0.3  # [m] extra lateral clearance for an ST overlap
 SPEED_GRID = 0.5  # [m/s] resolution of the speed the path weights are evaluated at
@@ -57,7 +69,7 @@ class Plan:
     path_dl: FloatArray
     path_ddl: FloatArray
     ok: bool
-    message: str = ""
+    message: str = ""  # "fallback: path" / "fallback: speed" when a fallback made the plan
 
     def at_time(self, t: float) -> tuple[float, float, float]:
         """(s, v, a) of the speed profile at absolute time t (clamped to the horizon)."""
@@ -85,7 +97,24 @@ def _lerp3(x: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray, q: float)
 
 
 class Planner:
-    """Holds the two optimizers (one warm workspace each) and builds each cycle's problems."""
+    """Holds the two optimizers (one warm workspace each) and builds each cycle's problems.
+
+    Apollo's pipeline, reduced to what a motorway lane change needs:
+
+    1. **Path bounds**: the lane-change corridor of the target lane, with the footprints of vehicles
+       outside the target lane carved out (Apollo's path-bounds decider), so the path clears a slow
+       or stopped car it passes; if that leaves no room, the uncarved corridor (the speed profile then
+       yields).
+    2. **Path QP**; if it fails, a path that holds the lane the car is in; if that fails too, a
+       straight path at the current offset (fallback).
+    3. **ST boundaries** from the car's whole footprint along the planned path against each vehicle
+       ahead (constant-speed prediction), not from one sample point.
+    4. **Speed limits**: the road's, relaxed to max(limit, v0) when the car starts above it (Apollo),
+       and a curvature limit sqrt(a_lat_max / |kappa|) from the reference line plus the path.
+    5. **Speed QP**; if it fails, again with the vehicle's full deceleration (Apollo's relaxed
+       re-solve); if that fails, a stopping / following profile at the deceleration that stops the
+       car before the first blocked station (fallback). A run never ends for want of a plan.
+    """
 
     def __init__(
         self,
@@ -95,12 +124,14 @@ class Planner:
         cruise_speed: float,
         speed_limit: float,
         weight_scaling: LateralWeightScaling = LateralWeightScaling.SPEED,
+        max_lateral_acceleration: float = MAX_LATERAL_ACCELERATION,
     ) -> None:
         self.road = road
         self.vehicle = vehicle
         self.cruise = cruise_speed
         self.speed_limit = speed_limit
         self.weight_scaling = weight_scaling
+        self.max_lateral_acceleration = max_lateral_acceleration
         self.path_length = path_horizon(cruise_speed)
         self.speed_opt = SpeedOptimizer()
         self.path_opt = PathOptimizer()
@@ -111,82 +142,197 @@ class Planner:
         self._speed_t = SpeedProblem(s0=0.0, v0=0.0, v_cruise=cruise_speed).t
         self.speed_time = 0.0
         self.path_time = 0.0
-        self.failures = 0
+        self.failures = 0  # cycles in which a QP failed and a fallback was used
+        self.path_fallbacks = 0
+        self.speed_fallbacks = 0
+
+    # ------------------------------------------------------------------ path
+    def _corridor(
+        self, lane: int, start: PlanStart, params: StyleParams, others: list[VehicleSnapshot], carve: bool
+    ) -> tuple[FloatArray, FloatArray]:
+        """(lower, upper) bounds on l per path knot, in the frame of ``lane``'s centre."""
+        road = self.road
+        center = road.lane_center(lane)
+        lo_lane, hi_lane = road.lane_bounds(lane)
+        lo0, hi0 = lane_change_corridor(
+            lo_lane - center, hi_lane - center, car_width=self.vehicle.width, l_adc=start.l - center,
+            delta_adc=params.delta_adc,
+        )  # fmt: skip
+        n = round(self.path_length / PATH_DS) + 1
+        lo, hi = np.full(n, lo0), np.full(n, hi0)
+        if not carve:
+            return lo, hi
+        xs = start.s + np.arange(n) * PATH_DS  # rear-axle stations of the knots
+        t_at = (xs - start.s) / max(start.v, 1.0)  # when the car gets there at its current speed
+        half_w = self.vehicle.width / 2 + PATH_BUFFER
+        t_lo, t_hi = road.lane_bounds(lane)
+        for o in others:
+            if t_lo <= o.l < t_hi:
+                continue  # in the target lane: the speed profile deals with it
+            so = o.s + o.v * t_at
+            near = np.abs(xs + self.center_offset - so) < (self.vehicle.length + o.length) / 2 + PATH_BUFFER
+            near[0] = False  # the start state is fixed
+            if not near.any():
+                continue
+            lo_c, hi_c = lo.copy(), hi.copy()
+            l_rel = o.l - center
+            if l_rel < 0:  # on the right of the target-lane centre: push the lower bound up
+                lo_c[near] = np.maximum(lo_c[near], l_rel + o.width / 2 + half_w)
+            else:
+                hi_c[near] = np.minimum(hi_c[near], l_rel - o.width / 2 - half_w)
+            if np.all(lo_c <= hi_c):
+                lo, hi = lo_c, hi_c
+        return lo, hi
+
+    def _path(
+        self, start: PlanStart, lane: int, params: StyleParams, others: list[VehicleSnapshot], period: float
+    ) -> tuple[PathPlan, int] | None:
+        """The first path that solves: carved corridor in ``lane``, uncarved, then the current lane."""
+        shift = round(max(start.v, 0.0) * period / PATH_DS)
+        weight_speed = max(round(start.v / SPEED_GRID) * SPEED_GRID, MIN_WEIGHT_SPEED)
+        current = self.road.lane_of(start.l)
+        attempts = [(lane, True), (lane, False)] + ([(current, False)] if current != lane else [])
+        for k, (ln, carve) in enumerate(attempts):
+            center = self.road.lane_center(ln)
+            lo, hi = self._corridor(ln, start, params, others, carve)
+            # a new frame (another lane) moves the warm start into it
+            l_offset = 0.0 if self._last_lane is None else self.road.lane_center(self._last_lane) - center
+            self._last_lane = ln
+            path = self.path_opt.plan(
+                PathProblem(
+                    l0=start.l - center, dl0=start.dl, ddl0=start.ddl, speed=weight_speed, length=self.path_length,
+                    ds=PATH_DS, l_lower=lo, l_upper=hi, vehicle=self.vehicle, weight_scaling=self.weight_scaling,
+                ),
+                params,
+                shift=shift if k == 0 else 0,
+                l_offset=l_offset,
+            )  # fmt: skip
+            self.path_time += path.solve_time
+            if path.ok:
+                return path, ln
+        return None
+
+    # ----------------------------------------------------------------- speed
+    def _st_bounds(
+        self, start: PlanStart, path_s: FloatArray, path_l: FloatArray, path_dl: FloatArray,
+        others: list[VehicleSnapshot],
+    ) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+        """(s_upper, s_ref) per speed knot from the car's footprint along the path.
+
+        The body is FOOTPRINT_POINTS points on its centre line, rear bumper to front bumper, each
+        W/2 wide, placed along the path with the path's heading; a path station is blocked at time t
+        when one of them is inside a vehicle's box (constant-speed prediction) widened by
+        LATERAL_MARGIN. The car must stay FOLLOW_MIN_GAP (STOP_GAP for a standing vehicle) behind the
+        first blocked station."""
+        tk = self._speed_t
+        veh = self.vehicle
+        s_upper = np.full(len(tk), np.inf)
+        v_ref = min(self.cruise, self.speed_limit)
+        s_ref = start.s + start.v * tk + 0.5 * (v_ref - start.v) * np.minimum(tk, 4.0) * tk / 4.0
+        ahead = [o for o in others if o.s - o.length / 2 > start.s + self.front_offset]
+        if ahead:
+            # stations the car can reach in the horizon (every second knot: 1 m)
+            reach = start.s + max(start.v, self.cruise) * tk[-1] + 20.0
+            keep = path_s <= reach
+            xs, ls, dls = path_s[keep][::2], path_l[keep][::2], path_dl[keep][::2]
+            theta = np.arctan(dls)
+            d = np.linspace(self.center_offset - veh.length / 2, self.center_offset + veh.length / 2, FOOTPRINT_POINTS)
+            ps = xs[:, None] + d[None, :] * np.cos(theta)[:, None]  # (stations, points)
+            pl = ls[:, None] + d[None, :] * np.sin(theta)[:, None]
+        lo_road, hi_road = self.road.edges
+        for o in ahead:
+            half = veh.width / 2 + o.width / 2 + LATERAL_MARGIN
+            if o.dl == 0.0:
+                lat = (np.abs(pl - o.l) < half)[None, :, :]
+            else:  # a lane change under way: its offset moves on at its lateral speed (within the road)
+                lo_t = np.clip(o.l + o.dl * tk, lo_road, hi_road)
+                lat = np.abs(pl[None, :, :] - lo_t[:, None, None]) < half
+            if not lat.any():
+                continue
+            so = o.s + o.v * tk  # (T,)
+            # (T, stations, points): a body point inside the vehicle's box at time t
+            inside = lat & (np.abs(ps[None, :, :] - so[:, None, None]) < o.length / 2)
+            blocked = inside.any(axis=2)
+            first = np.where(blocked.any(axis=1), xs[np.argmax(blocked, axis=1)], np.inf)
+            bound = first - (STOP_GAP if o.v < 0.5 else FOLLOW_MIN_GAP)
+            s_upper = np.minimum(s_upper, bound)
+            s_ref = np.where(np.isfinite(bound), np.minimum(s_ref, bound - FOLLOW_HEADWAY * o.v), s_ref)
+        # inside the gap already: stand still rather than back up (the QP's s >= s0)
+        s_upper = np.maximum(s_upper, start.s)
+        s_ref = np.maximum.accumulate(np.maximum(s_ref, start.s))
+        return s_upper, np.minimum(s_ref, s_upper)
+
+    def _v_limit(self, start: PlanStart, s_ref: FloatArray, path_s: FloatArray, kappa: FloatArray) -> FloatArray:
+        """Per speed knot: the road limit (at least v0, Apollo's relaxation) and the curvature limit."""
+        base = max(self.speed_limit, start.v)
+        kappa_at = np.interp(s_ref, path_s, np.abs(kappa))
+        curve = np.sqrt(self.max_lateral_acceleration / np.maximum(kappa_at, 1e-6))
+        # never below what the car can reach braking comfortably from v0 (the QP stays feasible)
+        reachable = np.maximum(start.v + COMFORT_DECELERATION * self._speed_t, 0.0)
+        return np.maximum(np.minimum(base, curve), np.minimum(reachable, base))
+
+    def _stop_profile(self, t: float, start: PlanStart, s_upper: FloatArray) -> tuple[FloatArray, ...]:
+        """Brake at the constant deceleration that stops the car before the first blocked station
+        (at least 1 m/s^2, at most the vehicle's), then stand still."""
+        tk = self._speed_t
+        v0 = max(start.v, 0.0)
+        room = float(np.min(s_upper)) - start.s
+        need = v0 * v0 / (2 * max(room, 0.1)) if np.isfinite(room) else 1.0
+        a = -min(max(need, 1.0), -self.vehicle.max_deceleration)
+        t_stop = v0 / -a if a < 0 else 0.0
+        tt = np.minimum(tk, t_stop)
+        v = np.maximum(v0 + a * tt, 0.0)
+        s_prof = start.s + v0 * tt + 0.5 * a * tt * tt
+        acc = np.where(tk < t_stop, a, 0.0)
+        return s_prof, v, acc
 
     def plan(
         self, t: float, start: PlanStart, lane: int, params: StyleParams, others: list[VehicleSnapshot], period: float
     ) -> Plan:
-        road = self.road
-        center = road.lane_center(lane)
-        lo_lane, hi_lane = road.lane_bounds(lane)
-        l_rel = start.l - center
-        lo, hi = lane_change_corridor(
-            lo_lane - center, hi_lane - center, car_width=self.vehicle.width, l_adc=l_rel, delta_adc=params.delta_adc
+        fallback = ""
+        if start.v < 0.0:  # numerical dust of a stop: the speed QP's v0 bound is v >= 0
+            start = PlanStart(s=start.s, v=0.0, a=max(start.a, 0.0), l=start.l, dl=start.dl, ddl=start.ddl)
+        found = self._path(start, lane, params, others, period)
+        if found is None:
+            self.path_fallbacks += 1
+            fallback = "path"
+            n = round(self.path_length / PATH_DS) + 1
+            rel = np.arange(n) * PATH_DS
+            path_s: FloatArray = np.asarray(start.s + rel, dtype=np.float64)
+            path_l, path_dl, path_ddl = np.full(n, start.l), np.zeros(n), np.zeros(n)
+        else:
+            path, ln = found
+            center = self.road.lane_center(ln)
+            path_s = np.asarray(start.s + path.s, dtype=np.float64)
+            path_l, path_dl, path_ddl = path.l + center, path.dl, path.ddl
+        s_upper, s_ref = self._st_bounds(start, path_s, path_l, path_dl, others)
+        kappa = np.array([self.road.reference.curvature(x) for x in path_s[::CURVATURE_EVERY]])
+        kappa = np.asarray(
+            np.interp(path_s, path_s[::CURVATURE_EVERY], kappa) + path_ddl / (1.0 + path_dl**2) ** 1.5, dtype=np.float64
         )
-        shift = round(max(start.v, 0.0) * period / PATH_DS)
-        # a new target lane is a new frame: move the warm start into it
-        l_offset = 0.0 if self._last_lane is None else road.lane_center(self._last_lane) - center
-        # The speed that scales the lateral weights, on a 0.5 m/s grid: the weights (and so OSQP's
-        # KKT factorisation) change only when the speed moves to another grid value.
-        weight_speed = max(round(start.v / SPEED_GRID) * SPEED_GRID, 1.0)
-        self._last_lane = lane
-        path = self.path_opt.plan(
-            PathProblem(
-                l0=l_rel, dl0=start.dl, ddl0=start.ddl, speed=weight_speed, length=self.path_length, ds=PATH_DS,
-                l_lower=lo, l_upper=hi, vehicle=self.vehicle, weight_scaling=self.weight_scaling,
-            ),
-            params,
-            shift=shift,
-            l_offset=l_offset,
-        )  # fmt: skip
-        self.path_time += path.solve_time
-        if not path.ok:
-            self.failures += 1
-            return self._failed(t, f"path QP {path.status.value}")
-        path_s = start.s + path.s
-        path_l = path.l + center
-
-        tk = self._speed_t
-        s_upper = np.full(len(tk), np.inf)
-        v_ref = min(self.cruise, self.speed_limit)
-        s_ref = start.s + start.v * tk + 0.5 * (v_ref - start.v) * np.minimum(tk, 4.0) * tk / 4.0
-        half_w = self.vehicle.width / 2
-        for o in others:
-            rear0 = o.s - o.length / 2
-            if rear0 <= start.s + self.front_offset:
-                continue  # beside or behind: not an ST boundary for the speed QP
-            so = o.s + o.v * tk
-            l_at = np.interp(so - self.center_offset, path_s, path_l)
-            overlap = np.abs(l_at - o.l) < half_w + o.width / 2 + LATERAL_MARGIN
-            if not overlap.any():
-                continue
-            bound = so - o.length / 2 - self.front_offset - FOLLOW_MIN_GAP
-            s_upper = np.where(overlap, np.minimum(s_upper, bound), s_upper)
-            keep = bound - FOLLOW_HEADWAY * o.v
-            s_ref = np.where(overlap, np.minimum(s_ref, keep), s_ref)
-        s_ref = np.maximum.accumulate(np.maximum(s_ref, start.s))
+        v_limit = self._v_limit(start, s_ref, path_s, kappa)
         problem = SpeedProblem(
-            s0=start.s, v0=start.v, a0=start.a, v_cruise=self.cruise, v_limit=self.speed_limit,
-            s_lower=np.full(len(tk), start.s), s_upper=s_upper, s_ref=np.minimum(s_ref, s_upper),
+            s0=start.s, v0=start.v, a0=start.a, v_cruise=self.cruise, v_limit=v_limit,
+            s_lower=np.full(len(self._speed_t), start.s), s_upper=s_upper, s_ref=s_ref,
         )  # fmt: skip
         speed = self.speed_opt.plan(problem, params, shift=1)
         self.speed_time += speed.solve_time
         if not speed.ok:
             # Apollo re-solves with relaxed bounds: the vehicle's full deceleration
-            relaxed = params.replace(a_min=self.vehicle.max_deceleration)
-            speed = self.speed_opt.plan(problem, relaxed)
+            speed = self.speed_opt.plan(problem, params.replace(a_min=self.vehicle.max_deceleration))
             self.speed_time += speed.solve_time
-            if not speed.ok:
-                self.failures += 1
-                return self._failed(t, f"speed QP {speed.status.value}")
+        if speed.ok:
+            st, sv, sa = speed.s, speed.v, speed.a
+        else:
+            self.speed_fallbacks += 1
+            fallback = "speed" if not fallback else "path+speed"
+            st, sv, sa = self._stop_profile(t, start, s_upper)
+        if fallback:
+            self.failures += 1
         return Plan(
-            t0=t, t=speed.t, s=speed.s, v=speed.v, a=speed.a,
-            path_s=path_s, path_l=path_l, path_dl=path.dl, path_ddl=path.ddl, ok=True,
+            t0=t, t=self._speed_t, s=st, v=sv, a=sa, path_s=path_s, path_l=path_l, path_dl=path_dl,
+            path_ddl=path_ddl, ok=True, message=f"fallback: {fallback}" if fallback else "",
         )  # fmt: skip
-
-    def _failed(self, t: float, message: str) -> Plan:
-        e = np.zeros(1)
-        return Plan(t0=t, t=e, s=e, v=e, a=e, path_s=e, path_l=e, path_dl=e, path_ddl=e, ok=False, message=message)
 
 
 def curvature(dl: float, ddl: float) -> float:

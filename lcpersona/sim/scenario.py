@@ -8,12 +8,14 @@ Layout (units in brackets)::
     duration: [s]
     ttc: [s]                      # spacing unit d = (v_ego - v_vehicle) * ttc
     ego: {lane: int, s: [m], speed_kmh: [km/h], cruise_kmh: [km/h]}
-    traffic: [{name: str, lane: int, speed_kmh: [km/h], s: [m] | spacing: [d]}]
+    traffic: [{name: str, lane: int, speed_kmh: [km/h], s: [m] | spacing: [d],
+               change_lane: int, change_at: [s], change_duration: [s]}]   # the last three optional
     decider: {trigger_ttc: [s], freeze_after_change: [s], freeze_after_abort: [s],
               finish_tolerance: [m]}   # optional
 
 A traffic vehicle is placed at ``s`` (its centre, relative to the ego's start) or at
-``spacing`` x d ahead of the ego.
+``spacing`` x d ahead of the ego. With ``change_lane`` it moves to that lane at ``change_at``
+seconds over ``change_duration`` (default 3 s): a cut-in when it lands in front of the ego.
 """
 
 from __future__ import annotations
@@ -33,7 +35,15 @@ from lcpersona.errors import ScenarioError
 from lcpersona.files import read_text
 from lcpersona.sim.road import Road
 
-__all__ = ["DEFAULT_SCENARIO", "DeciderConfig", "EgoSpec", "Scenario", "TrafficSpec", "load_scenario"]
+__all__ = [
+    "DEFAULT_SCENARIO",
+    "DeciderConfig",
+    "EgoSpec",
+    "Scenario",
+    "TrafficSpec",
+    "load_scenario",
+    "shipped_scenarios",
+]
 
 KMH = 1 / 3.6
 
@@ -71,6 +81,9 @@ class TrafficSpec:
     speed: float  # [m/s]
     length: float = 4.8
     width: float = 1.9
+    change_lane: int | None = None
+    change_at: float = 0.0  # [s]
+    change_duration: float = 3.0  # [s]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -169,7 +182,13 @@ def _parse(raw: Any, source: str) -> Scenario:
     traffic: list[TrafficSpec] = []
     for i, item in enumerate(traffic_raw):
         where = f"traffic[{i}]"
-        t = _keys(item, {"name", "lane", "s", "spacing", "speed_kmh", "length", "width"}, where, source)
+        t = _keys(
+            item,
+            {"name", "lane", "s", "spacing", "speed_kmh", "length", "width", "change_lane", "change_at",
+             "change_duration"},
+            where,
+            source,
+        )  # fmt: skip
         speed = _num(t, "speed_kmh", where, source, lo=0.0, hi=250.0) * KMH
         if ("s" in t) == ("spacing" in t):
             raise ScenarioError(f"{source}: '{where}' needs exactly one of 's' [m] or 'spacing' [d].")
@@ -189,6 +208,11 @@ def _parse(raw: Any, source: str) -> Scenario:
                 speed=speed,
                 length=_num(t, "length", where, source, lo=1.0, hi=30.0, default=4.8),
                 width=_num(t, "width", where, source, lo=0.5, hi=3.5, default=1.9),
+                change_lane=(
+                    _int(t, "change_lane", where, source, lo=0, hi=road.n_lanes - 1) if "change_lane" in t else None
+                ),
+                change_at=_num(t, "change_at", where, source, lo=0.0, hi=3600.0, default=0.0),
+                change_duration=_num(t, "change_duration", where, source, lo=0.5, hi=30.0, default=3.0),
             )
         )
     _check_overlaps(ego, traffic, road, source)
@@ -257,8 +281,24 @@ def load_yaml(text: str) -> Any:
     return yaml.load(text, Loader=_Loader)
 
 
+def shipped_scenarios() -> dict[str, str]:
+    """Names of the scenarios shipped in ``lcpersona/data/scenarios`` -> their first comment line."""
+    folder = resources.files("lcpersona") / "data" / "scenarios"
+    out = {}
+    for ref in sorted(folder.iterdir(), key=lambda r: r.name):
+        if ref.name.endswith(".yaml"):
+            first = ref.read_text(encoding="utf-8").splitlines()[0]
+            out[ref.name[:-5]] = first.lstrip("# ").strip()
+    return out
+
+
 def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario from a .yaml/.yml, .toml or .json file."""
+    """Read a scenario from a .yaml/.yml, .toml or .json file, or a shipped scenario by name
+    (:func:`shipped_scenarios`, e.g. ``"blocked_stopped_car"``)."""
+    name = str(path)
+    if not Path(name).exists() and name in shipped_scenarios():
+        ref = resources.files("lcpersona") / "data" / "scenarios" / f"{name}.yaml"
+        return _parse(load_yaml(ref.read_text(encoding="utf-8")), f"{name}.yaml")
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix not in (".yaml", ".yml", ".toml", ".json"):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 import pandas as pd
@@ -12,15 +13,31 @@ import pandas as pd
 from lcpersona.errors import SimulationError
 from lcpersona.params import StyleParams
 from lcpersona.planning.path import LateralWeightScaling
-from lcpersona.sim.controller import ControllerGains, TrackingController
+from lcpersona.sim.controller import ControllerGains, LQRTracker, TrackingController
 from lcpersona.sim.decider import LaneChangeDecider
 from lcpersona.sim.planner import Plan, Planner, PlanStart, curvature, heading
 from lcpersona.sim.scenario import DEFAULT_SCENARIO, Scenario
-from lcpersona.sim.traffic import ConstantSpeedVehicle, TrafficVehicle, VehicleSnapshot
+from lcpersona.sim.single_track import BMW_320I, BMW_320I_VEHICLE, ChassisParams, DynamicSingleTrack, DynamicState
+from lcpersona.sim.traffic import ConstantSpeedVehicle, LaneChangingVehicle, TrafficVehicle, VehicleSnapshot
 from lcpersona.sim.vehicle import BicycleState, KinematicBicycle
 from lcpersona.vehicle import DEFAULT_VEHICLE, VehicleParams
 
-__all__ = ["SimConfig", "SimResult", "simulate"]
+__all__ = ["SimConfig", "SimResult", "VehicleModel", "simulate"]
+
+
+class VehicleModel(StrEnum):
+    """The ego's vehicle model."""
+
+    KINEMATIC = "kinematic"
+    DYNAMIC = "dynamic"
+
+    @classmethod
+    def parse(cls, value: str | VehicleModel) -> VehicleModel:
+        try:
+            return cls(str(value).lower())
+        except ValueError:
+            raise SimulationError(f"Unknown vehicle model {value!r}; allowed: kinematic, dynamic.") from None
+
 
 #: The most control steps one run may take (about 28 simulated hours at 100 Hz).
 MAX_STEPS = 10_000_000
@@ -36,8 +53,14 @@ class SimConfig:
     Attributes:
         control_dt: controller / vehicle / traffic step [s] (100 Hz).
         plan_period: planning period [s] (10 Hz).
-        vehicle: the ego vehicle.
-        gains: controller gains.
+        model: ``KINEMATIC`` (kinematic bicycle, the paper-comparable default) or ``DYNAMIC`` (single
+            track with tyres, friction limit and actuator lag; :mod:`lcpersona.sim.single_track`).
+        vehicle: the ego's geometry and limits (default: Apollo's Lincoln MKZ for the kinematic model,
+            the BMW 320i of CommonRoad's vetted parameter set for the dynamic one).
+        chassis: mass, inertia and tyres of the dynamic model (and the friction limit both models
+            are checked against).
+        gains: controller gains of the kinematic model's tracker (the dynamic model uses
+            :class:`~lcpersona.sim.controller.LQRTracker`).
         weight_scaling: how the path QP's weights depend on speed.
         stop_when_done: end the run before ``scenario.duration`` once every other vehicle is more
             than ``done_gap`` behind the ego and the ego has kept the rightmost lane's centre (within
@@ -46,12 +69,21 @@ class SimConfig:
 
     control_dt: float = 0.01
     plan_period: float = 0.1
-    vehicle: VehicleParams = DEFAULT_VEHICLE
+    model: VehicleModel = VehicleModel.KINEMATIC
+    vehicle: VehicleParams | None = None
+    chassis: ChassisParams = BMW_320I
     gains: ControllerGains = field(default_factory=ControllerGains)
     weight_scaling: LateralWeightScaling = LateralWeightScaling.SPEED
     stop_when_done: bool = True
     done_gap: float = 30.0  # [m]
     done_hold: float = 1.0  # [s]
+
+    @property
+    def vehicle_params(self) -> VehicleParams:
+        """The vehicle geometry in use (``vehicle``, or the model's default car)."""
+        if self.vehicle is not None:
+            return self.vehicle
+        return BMW_320I_VEHICLE if self.model is VehicleModel.DYNAMIC else DEFAULT_VEHICLE
 
     def __post_init__(self) -> None:
         for name, lo, hi in (("control_dt", 1e-4, 0.1), ("plan_period", 1e-3, 1.0), ("done_gap", 0.0, 1e4),
@@ -62,6 +94,8 @@ class SimConfig:
                     f"The {name!r} parameter of SimConfig must be a float in the range [{lo:g}, {hi:g}]. "
                     f"Got {value!r} instead."
                 )
+        if not isinstance(self.model, VehicleModel):
+            object.__setattr__(self, "model", VehicleModel.parse(self.model))
         if self.plan_period < self.control_dt:
             raise SimulationError(
                 f"plan_period ({self.plan_period:g} s) must be at least one control step ({self.control_dt:g} s)."
@@ -88,9 +122,16 @@ class SimResult:
     vehicle: VehicleParams
     plan_failures: int
     plan_cycles: int
+    model: VehicleModel
+    chassis: ChassisParams
     aborts: int
     qp_time: float
     wall_time: float
+
+    @property
+    def friction_limit(self) -> float:
+        """mu g of the chassis the run is checked against [m/s^2]."""
+        return self.chassis.max_lateral_acceleration
 
     @property
     def traffic_sizes(self) -> dict[str, tuple[float, float]]:
@@ -102,7 +143,7 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
     """Run ``scenario`` with the style ``params`` and record every signal."""
     cfg = config or SimConfig()
     t_wall = time.perf_counter()
-    veh = cfg.vehicle
+    veh = cfg.vehicle_params
     road = scenario.road
     steps = round(scenario.duration / cfg.control_dt)
     if steps > MAX_STEPS:
@@ -116,12 +157,33 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
 
     traffic: list[TrafficVehicle] = [
         ConstantSpeedVehicle(t.name, s=t.s, l=road.lane_center(t.lane), v=t.speed, length=t.length, width=t.width)
+        if t.change_lane is None
+        else LaneChangingVehicle(
+            t.name,
+            s=t.s,
+            l=road.lane_center(t.lane),
+            v=t.speed,
+            target_l=road.lane_center(t.change_lane),
+            change_at=t.change_at,
+            duration=t.change_duration,
+            length=t.length,
+            width=t.width,
+        )
         for t in scenario.traffic
     ]
     ego_l0 = road.lane_center(scenario.ego.lane)
     x0, y0 = road.reference.to_xy(scenario.ego.s, ego_l0)
-    state = BicycleState(x=x0, y=y0, yaw=road.reference.heading(scenario.ego.s), v=scenario.ego.speed)
-    model = KinematicBicycle(veh)
+    yaw0 = road.reference.heading(scenario.ego.s)
+    dynamic = cfg.model is VehicleModel.DYNAMIC
+    state: BicycleState | DynamicState
+    model: KinematicBicycle | DynamicSingleTrack
+    if dynamic:
+        model = DynamicSingleTrack(veh, cfg.chassis)
+        state = model.initial(x0, y0, yaw0, scenario.ego.speed)
+        lqr = LQRTracker(cfg.chassis, cfg.control_dt)
+    else:
+        model = KinematicBicycle(veh)
+        state = BicycleState(x=x0, y=y0, yaw=yaw0, v=scenario.ego.speed)
     ctrl = TrackingController(veh.wheel_base, cfg.gains)
     decider = LaneChangeDecider(road, scenario.decider, cruise_speed=scenario.ego.cruise, ego_length=veh.length)
     planner = Planner(
@@ -129,8 +191,8 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
     )
     center_offset = veh.wheel_base / 2
 
-    names = ["t", "x", "y", "s", "l", "heading", "v", "a_x", "a_y", "delta", "delta_sw", "r", "l_ref", "v_ref",
-             "lane", "target_lane"]  # fmt: skip
+    names = ["t", "x", "y", "s", "l", "heading", "v", "a_x", "a_y", "delta", "delta_sw", "r", "beta", "l_ref",
+             "v_ref", "lane", "target_lane"]  # fmt: skip
     rec = np.zeros((steps + 1, len(names)))
     other_xy = np.zeros((steps + 1, 2 * len(traffic)))
     plan: Plan | None = None
@@ -153,9 +215,7 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
             target = decision.target_lane
             lane = decider.lane if decider.lane is not None else lane
             start = _plan_start(plan, t, s, l, psi, state, veh.wheel_base)
-            new = planner.plan(t, start, target, params, others, cfg.plan_period)
-            if new.ok:
-                plan = new
+            plan = planner.plan(t, start, target, params, others, cfg.plan_period)  # always a plan (fallbacks)
             if cfg.stop_when_done:
                 # done means kept right again: settled in the rightmost lane with no change pending
                 settled = not decision.changing and lane == 0 and abs(l - road.lane_center(lane)) < 0.1
@@ -163,22 +223,27 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
                 passed = all(o.s + o.length / 2 < s - cfg.done_gap for o in others)
                 if passed and settled_since is not None and t - settled_since >= cfg.done_hold:
                     last = k
-        if plan is None:
-            raise SimulationError(f"no plan at t = {t:.2f} s: the first planning cycle failed")
+        assert plan is not None  # the first cycle (k = 0) always plans
         s_ref, v_ref, a_ref = plan.at_time(t)
         l_ref, dl_ref, ddl_ref = plan.at_station(s)
-        accel = ctrl.longitudinal(s, state.v, s_ref, v_ref, a_ref)
-        delta = ctrl.lateral(state.v, l_ref - l, heading(dl_ref) - psi, curvature(dl_ref, ddl_ref))
-
+        kappa_ref = curvature(dl_ref, ddl_ref) + road.reference.curvature(s)
         r = state.yaw_rate(veh.wheel_base)
-        rec[k] = (t, state.x, state.y, s, l, state.yaw, state.v, state.a, state.v * r, state.delta,
-                  state.delta * veh.steer_ratio, r, l_ref, v_ref, lane, target)  # fmt: skip
+        if dynamic:
+            accel = lqr.longitudinal(s, state.v, s_ref, v_ref, a_ref)
+            delta = lqr.lateral(state.v, l - l_ref, psi - heading(dl_ref), r, kappa_ref)
+            beta = state.beta  # type: ignore[union-attr]
+        else:
+            accel = ctrl.longitudinal(s, state.v, s_ref, v_ref, a_ref)
+            delta = ctrl.lateral(state.v, l_ref - l, heading(dl_ref) - psi, kappa_ref)
+            beta = math.atan(0.5 * math.tan(state.delta))  # the CoG's (mid-wheel-base) kinematic sideslip
+        rec[k] = (t, state.x, state.y, s, l, state.yaw, state.v, state.a, state.lateral_acceleration(veh.wheel_base),
+                  state.delta, state.delta * veh.steer_ratio, r, beta, l_ref, v_ref, lane, target)  # fmt: skip
         for j, v in enumerate(traffic):
             snap = v.snapshot()
             other_xy[k, 2 * j : 2 * j + 2] = road.reference.to_xy(snap.s, snap.l)
         if k == last:
             break
-        state = model.step(state, accel, delta, cfg.control_dt)
+        state = model.step(state, accel, delta, cfg.control_dt)  # type: ignore[arg-type]
         for v in traffic:
             v.step(cfg.control_dt, view)
 
@@ -196,6 +261,8 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
         vehicle=veh,
         plan_failures=planner.failures,
         plan_cycles=last // plan_every + 1,
+        model=cfg.model,
+        chassis=cfg.chassis,
         aborts=decider.aborts,
         qp_time=planner.speed_time + planner.path_time,
         wall_time=time.perf_counter() - t_wall,
@@ -203,7 +270,7 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
 
 
 def _plan_start(
-    plan: Plan | None, t: float, s: float, l: float, psi: float, state: BicycleState, wheel_base: float
+    plan: Plan | None, t: float, s: float, l: float, psi: float, state: BicycleState | DynamicState, wheel_base: float
 ) -> PlanStart:
     """Apollo's stitching: start from the last plan at this instant unless the car is too far from it."""
     if plan is not None:

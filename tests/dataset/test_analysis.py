@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -51,8 +53,8 @@ def test_clusters_are_found_and_named_by_lane_change_time() -> None:
     assert a.p_values["aggressive-normal"] < 1e-10 and a.p_values["normal-conservative"] < 1e-10
 
 
-def test_levels_rise_in_style_intensity_and_the_table_loads() -> None:
-    a = analyse(synthetic())
+def test_paper_rule_levels_rise_in_s_and_the_table_loads() -> None:
+    a = analyse(synthetic(), intensity="paper")
     assert len(a.table) == 9
     for style in Style:
         s = [a.table.kpis(style, lv)["S"] for lv in Level]
@@ -67,3 +69,28 @@ def test_levels_rise_in_style_intensity_and_the_table_loads() -> None:
 def test_too_few_samples_is_a_clear_error() -> None:
     with pytest.raises(DatasetError, match="Clustering needs at least 9 valid samples"):
         analyse(synthetic((2, 2, 2)))
+
+
+LADDER = [(Style.CONSERVATIVE, Level.L3), (Style.CONSERVATIVE, Level.L2), (Style.CONSERVATIVE, Level.L1)]
+
+
+def ladder_order(table) -> list[tuple[Style, Level]]:  # type: ignore[no-untyped-def]
+    """conservative L3, L2, L1, the normal rows by T_lc (longest first), aggressive L1, L2, L3."""
+    normal = sorted(((Style.NORMAL, lv) for lv in Level), key=lambda k: -table.kpis(*k)["T_lc"])
+    return [*LADDER, *normal, (Style.AGGRESSIVE, Level.L1), (Style.AGGRESSIVE, Level.L2), (Style.AGGRESSIVE, Level.L3)]
+
+
+def test_directional_levels_form_the_ladder_in_every_kpi() -> None:
+    a = analyse(synthetic())  # the default rule
+    order = ladder_order(a.table)
+    for k, sign in (("T_lc", -1), ("max_abs_ay", 1), ("E_ay", 1)):
+        vals = [sign * a.table.kpis(*key)[k] for key in order]
+        assert all(x < y for x, y in pairwise(vals)), (k, vals)
+    for style in (Style.AGGRESSIVE, Style.CONSERVATIVE):  # L3 is the strongest along the style's axis
+        d = [a.table.kpis(style, lv)["D"] for lv in Level]
+        assert (d[0] < d[1] < d[2]) if style is Style.AGGRESSIVE else (d[0] > d[1] > d[2])
+
+
+def test_unknown_intensity_rule_is_refused() -> None:
+    with pytest.raises(DatasetError, match=r"Unknown intensity rule 'loud'; allowed: directional, paper."):
+        analyse(synthetic(), intensity="loud")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 
@@ -40,7 +42,16 @@ def test_driving_the_derived_table_keeps_the_style_ordering(table: StyleTable) -
     assert agg["E_ay_mean"] > nor["E_ay_mean"] > con["E_ay_mean"]
 
 
-def test_levels_rise_in_intensity(table: StyleTable) -> None:
-    for style in Style:
-        s = [table.kpis(style, lv)["S"] for lv in Level]
-        assert s == sorted(s)
+def test_the_rows_form_the_dynamism_ladder_when_re_driven(table: StyleTable) -> None:
+    """aggressive L3 > L2 > L1 > every normal row > conservative L1 > L2 > L3 in dynamism: T_lc
+    increasing along that order, max|a_y| (mean of the per-change maxima) and E_ay decreasing."""
+    reps = {key: evaluate(simulate(table[key])) for key in table}
+    order = [(Style.AGGRESSIVE, Level.L3), (Style.AGGRESSIVE, Level.L2), (Style.AGGRESSIVE, Level.L1)]
+    order += sorted(((Style.NORMAL, lv) for lv in Level), key=lambda k: reps[k].summary["T_lc_mean"])
+    order += [(Style.CONSERVATIVE, Level.L1), (Style.CONSERVATIVE, Level.L2), (Style.CONSERVATIVE, Level.L3)]
+    t = [reps[k].summary["T_lc_mean"] for k in order]
+    ay = [reps[k].summary["max_abs_ay_mean"] for k in order]
+    e = [reps[k].summary["E_ay_mean"] for k in order]
+    assert all(a < b for a, b in pairwise(t)), t
+    assert all(a > b for a, b in pairwise(ay)), ay
+    assert all(a > b for a, b in pairwise(e)), e

@@ -197,3 +197,13 @@ def test_path_problem_guards(kwargs: dict[str, float], message: str) -> None:
     args: dict[str, float] = {"l0": 3.75, "speed": 35.0, "length": 280.0, "l_lower": -1.0, "l_upper": 1.0, **kwargs}
     with pytest.raises(PlanningError, match=message):
         PathProblem(**args)  # type: ignore[arg-type]
+
+
+def test_apollo_variants_match_apollo_masters_jerk_cost() -> None:
+    from lcpersona.planning import PathOptimizer, SpeedOptimizer
+
+    # planning_base/math/piecewise_jerk: the speed problem's coupling is in the lower triangle
+    # (as-shipped defect), the path problem's in the upper triangle (exact)
+    assert SpeedOptimizer.apollo().exact_jerk is False
+    assert PathOptimizer.apollo().exact_jerk is True
+    assert SpeedOptimizer.apollo(exact_jerk=True).exact_jerk is True
