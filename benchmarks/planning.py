@@ -198,6 +198,7 @@ def run(cycles: int) -> dict[str, float]:
         "cvxpy_vs_ours_plain": round(med["cvxpy"] / med["speed_plain"], 2),
         "cvxpy_dpp_ms": round(med["cvxpy_dpp"], 4),
         "cvxpy_dpp_vs_ours": round(med["cvxpy_dpp"] / med["speed_warm"], 2),
+        "cvxpy_dpp_vs_ours_plain": round(med["cvxpy_dpp"] / med["speed_plain"], 2),
         "apollo_path_inaccurate": apollo_not_solved["solved_inaccurate"],
         "apollo_path_time_limit": apollo_not_solved["time_limit_reached"],
         "apollo_path_other_failures": apollo_not_solved["other"],

@@ -273,6 +273,10 @@ def sweep(
         float, typer.Option(min=1.0, callback=finite, help="Give up when no sample finishes for this long [s].")
     ] = 600.0,
     vehicle: Annotated[str, typer.Option(help="Vehicle model of every sample: kinematic or dynamic.")] = "kinematic",
+    vary_all: Annotated[
+        bool,
+        typer.Option("--vary-all", help="Vary delta_adc and dl_max too (held at Apollo's defaults by default)."),
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Sweep the 12 parameters, cluster the behaviours into styles and rank their intensity."""
@@ -301,7 +305,7 @@ def sweep(
     elif design == "one-at-a-time":
         d = one_at_a_time(grid=grid)
     else:
-        d = space_filling(n, seed=seed, grid=grid)
+        d = space_filling(n, seed=seed, grid=grid, fixed={} if vary_all else None)
     bar = tqdm(total=len(d), unit="sample", desc="sweep", file=sys.stderr, disable=None)
 
     def progress(done: int, total: int) -> None:
@@ -345,6 +349,75 @@ def sweep(
             err=True,
         )
         raise typer.Exit(code=1)
+
+
+@command
+def sensitivity(
+    base: Annotated[str, typer.Option(help="Base preset STYLE:LEVEL of --table.")] = "normal:L2",
+    table: Annotated[str | None, typer.Option(help="paper (default), derived, or a style table file.")] = None,
+    values: Annotated[int, typer.Option(min=2, max=21, help="Values per parameter over its sweep range.")] = 5,
+    scenarios: Annotated[
+        str | None, typer.Option(help="Comma-separated suite scenarios (default: the whole suite).")
+    ] = None,
+    vehicle: Annotated[str, typer.Option(help="Vehicle model: kinematic or dynamic.")] = "kinematic",
+    workers: Annotated[int | None, typer.Option(min=1, help="Worker processes (default: all cores).")] = None,
+    scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786.")] = None,
+    out: Annotated[str | None, typer.Option(help="Write sensitivity.json, the runs and a tornado figure here.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """One parameter at a time over its sweep range, on the scenario suite: which of the 12 act."""
+    import os
+    import sys
+
+    from tqdm import tqdm
+
+    from lcpersona.dataset.sensitivity import sensitivity as run_sensitivity
+    from lcpersona.dataset.sensitivity import write_outputs
+    from lcpersona.errors import DatasetError
+    from lcpersona.files import prepare_output_dir
+    from lcpersona.params import PAPER_TABLE, Level, Style, StyleTable
+    from lcpersona.sim.simulation import VehicleModel
+    from lcpersona.sim.suite import SUITE
+
+    style, _, level = base.partition(":")
+    params = (StyleTable.load(table) if table else PAPER_TABLE)[Style.parse(style), Level.parse(level or "L2")]
+    names = tuple(x.strip() for x in scenarios.split(",") if x.strip()) if scenarios else SUITE
+    unknown = [n for n in names if n not in SUITE]
+    if unknown or not names:
+        raise DatasetError(f"Unknown suite scenario(s) {', '.join(unknown) or '(none)'}; allowed: {', '.join(SUITE)}.")
+    model = VehicleModel.parse(vehicle).value
+    if out:
+        prepare_output_dir(out, what="sensitivity output folder")
+    bar = tqdm(total=1, unit="run", desc="sensitivity", file=sys.stderr, disable=None)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    try:
+        result = run_sensitivity(
+            params, suite=names, values=values, vehicle=model, workers=workers or os.cpu_count() or 1,
+            executor="dask" if scheduler else "local", scheduler=scheduler, progress=progress,
+        )  # fmt: skip
+    finally:
+        bar.close()
+    if out:
+        write_outputs(result, out)
+    if as_json:
+        summary = result.as_dict()
+        summary["params"] = {k: {kk: vv for kk, vv in v.items() if kk != "spans"} for k, v in result.params.items()}
+        typer.echo(json.dumps(summary))
+        return
+    typer.echo(f"Sensitivity from {style} {level or 'L2'} on {', '.join(names)} ({model}; noise {result.noise:.2g}):")
+    for name, info in sorted(result.params.items(), key=lambda kv: -kv[1]["max_rel_span"]):
+        state = "excluded" if name in result.excluded else ("live" if info["live"] else "NOT LIVE")
+        typer.echo(
+            f"  {name:<10} {state:<9} max rel. span {100 * info['max_rel_span']:8.2f} %  "
+            f"({info['kpi']} on {info['scenario']})"
+        )
+    for name, reason in result.excluded.items():
+        typer.echo(f"  excluded {name}: {reason}")
 
 
 def _interpreter(backend: str, mode: str, model: str | None, base_url: str | None, k: int, fallback: bool,

@@ -29,6 +29,7 @@ from lcpersona.files import read_text
 from lcpersona.params import PARAM_NAMES, SWEEP_RANGES, ParamRange, StyleParams
 
 __all__ = [
+    "DEFAULT_FIXED",
     "MAX_DESIGN_SAMPLES",
     "Design",
     "ParameterGrid",
@@ -122,11 +123,25 @@ def _check(samples: list[dict[str, float]], source: str) -> tuple[dict[str, floa
     return tuple(samples)
 
 
-def space_filling(n: int = 465, *, seed: int = 0, grid: ParameterGrid | None = None) -> Design:
-    """A Latin-hypercube sample of ``n`` points snapped to the grid values (seeded)."""
+#: Parameters the default design holds at Apollo's defaults: the sensitivity study on the scenario
+#: suite finds them inactive, as Apollo's semantics say (lcpersona.dataset.sensitivity.APOLLO_INACTIVE;
+#: docs/dataset.md). ``space_filling(..., fixed={})`` varies all 12.
+DEFAULT_FIXED: dict[str, float] = {"delta_adc": 0.5, "dl_max": 2.0}
+
+
+def space_filling(
+    n: int = 465, *, seed: int = 0, grid: ParameterGrid | None = None, fixed: Mapping[str, float] | None = None
+) -> Design:
+    """A Latin-hypercube sample of ``n`` points snapped to the grid values (seeded); the parameters
+    in ``fixed`` (default :data:`DEFAULT_FIXED`) keep one value. They are still drawn, so the other
+    parameters' values do not depend on which are fixed."""
     if not isinstance(n, int) or n < 1:
         raise DatasetError(f"The number of samples must be an int in the range [1, inf). Got {n!r} instead.")
     _size_guard(n, "space-filling design")
+    fix = dict(DEFAULT_FIXED if fixed is None else fixed)
+    unknown = [k for k in fix if k not in PARAM_NAMES]
+    if unknown:
+        raise DatasetError(f"Unknown fixed parameter(s) {', '.join(unknown)}; expected: {', '.join(PARAM_NAMES)}.")
     g = grid or ParameterGrid()
     rng = np.random.default_rng(seed)
     samples: list[dict[str, float]] = [{} for _ in range(n)]
@@ -136,8 +151,11 @@ def space_filling(n: int = 465, *, seed: int = 0, grid: ParameterGrid | None = N
         u = (rng.permutation(n) + rng.random(n)) / n
         idx = np.minimum((u * len(vals)).astype(int), len(vals) - 1)
         for i in range(n):
-            samples[i][name] = vals[int(idx[i])]
-    return Design("space_filling", _check(samples, "space_filling"), seed, {"n": n, "grid": _grid_desc(g)})
+            samples[i][name] = float(fix[name]) if name in fix else vals[int(idx[i])]
+    desc: dict[str, Any] = {"n": n, "grid": _grid_desc(g)}
+    if fix:
+        desc["fixed"] = fix
+    return Design("space_filling", _check(samples, "space_filling"), seed, desc)
 
 
 def full_factorial(

@@ -172,6 +172,19 @@ def evaluate(result: SimResult, *, min_lane_changes: int = 1, eps: float = EPS) 
         vals = [getattr(e, k) for e in events]
         summary[f"{k}_mean"] = float(np.mean(vals)) if vals else float("nan")
     summary["max_abs_ay"] = float(max((e.max_abs_ay for e in events), default=float("nan")))
+    # run-level longitudinal behaviour (where the speed weights and bounds act outside the changes)
+    a_x = tr["a_x"].to_numpy()
+    summary["min_a_x"] = float(a_x.min())
+    summary["max_a_x"] = float(a_x.max())
+    target = 0.98 * min(result.scenario.ego.cruise, result.scenario.speed_limit)
+    below = np.flatnonzero(v < target)
+    t_arr = tr["t"].to_numpy()
+    if below.size == 0:
+        summary["t_cruise"] = 0.0  # at cruise all the time
+    elif below[-1] + 1 < len(v):
+        summary["t_cruise"] = float(t_arr[below[-1] + 1])  # when it last reached cruise speed
+    else:
+        summary["t_cruise"] = float("nan")  # ends below it
     tracking = {
         "max_lateral_error": float(np.max(np.abs(tr["l_ref"].to_numpy() - l))),
         "rms_lateral_error": float(np.sqrt(np.mean((tr["l_ref"].to_numpy() - l) ** 2))),

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from lcpersona.dataset.design import (
+    DEFAULT_FIXED,
     ParameterGrid,
     design_hash,
     full_factorial,
@@ -33,10 +34,24 @@ def test_space_filling_is_reproducible_and_covers_every_value() -> None:
     assert design_hash(a) != design_hash(c)
     for name in PARAM_NAMES:
         counts = Counter(s[name] for s in a.samples)
+        if name in DEFAULT_FIXED:  # held at Apollo's default (the sensitivity study finds it inactive)
+            assert counts == Counter({DEFAULT_FIXED[name]: 465})
+            continue
         assert len(counts) == 5
         assert max(counts.values()) - min(counts.values()) <= 1  # a Latin hypercube: 93 each
         r = SWEEP_RANGES[name]
         assert all(r.low - 1e-9 <= v <= r.high + 1e-9 for v in counts)
+
+
+def test_fixing_parameters_leaves_the_others_unchanged() -> None:
+    fixed, free = space_filling(100, seed=5), space_filling(100, seed=5, fixed={})
+    assert set(DEFAULT_FIXED) == {"delta_adc", "dl_max"}
+    for s_fixed, s_free in zip(fixed.samples, free.samples, strict=True):
+        assert {k: v for k, v in s_fixed.items() if k not in DEFAULT_FIXED} == {
+            k: v for k, v in s_free.items() if k not in DEFAULT_FIXED
+        }
+    assert len({s["dl_max"] for s in free.samples}) == 5
+    assert design_hash(fixed) != design_hash(free)
 
 
 def test_factorial_and_one_at_a_time_sizes() -> None:

@@ -1,0 +1,27 @@
+"""The scenario suite the sweep's sensitivity analysis, ``drive`` and the tests share.
+
+Every scenario is an ordinary motorway situation (shipped YAML files, ``drive --scenario NAME``):
+
+- ``three_vehicle``: the paper's scenario (126 km/h weave past three cars at 80 km/h);
+- ``congested_gap``: a lane change at 50 km/h into a gap of a queue moving at 45 km/h;
+- ``cut_in``: a slower car cuts in 40 m ahead while faster cars pass on the left: braking before
+  the gap opens, then an overtake;
+- ``recovery``: following at 80 km/h, overtaking and recovering the 126 km/h cruise speed.
+
+The situations the planner must merely survive (``above_limit``, ``blocked_stopped_car``,
+``slow_stopped_car``) are shipped too, but are not part of the suite: their outcome is the
+fallback, not a style.
+"""
+
+from __future__ import annotations
+
+from lcpersona.sim.scenario import Scenario, load_scenario
+
+__all__ = ["SUITE", "load_suite"]
+
+SUITE: tuple[str, ...] = ("three_vehicle", "congested_gap", "cut_in", "recovery")
+
+
+def load_suite(names: tuple[str, ...] = SUITE) -> dict[str, Scenario]:
+    """The suite's scenarios by name."""
+    return {name: load_scenario(name) for name in names}
