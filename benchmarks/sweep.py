@@ -19,7 +19,7 @@ def run(n: int) -> dict[str, float]:
     rates = {}
     for workers in (1, 2):
         with tempfile.TemporaryDirectory() as out:
-            stats = run_design(design, out, workers=workers)
+            stats = run_design(design, out, workers=workers, scenarios=("three_vehicle",))  # one run per sample
         rates[workers] = n / stats.wall_s
     speedup = rates[2] / rates[1]
     return {

@@ -277,6 +277,12 @@ def sweep(
         bool,
         typer.Option("--vary-all", help="Vary delta_adc and dl_max too (held at Apollo's defaults by default)."),
     ] = False,
+    scenarios: Annotated[
+        str,
+        typer.Option(
+            help="suite (default: the 4 suite scenarios), paper (the paper's alone), or names, comma-separated."
+        ),
+    ] = "suite",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Sweep the 12 parameters, cluster the behaviours into styles and rank their intensity."""
@@ -306,6 +312,21 @@ def sweep(
         d = one_at_a_time(grid=grid)
     else:
         d = space_filling(n, seed=seed, grid=grid, fixed={} if vary_all else None)
+    from lcpersona.sim.scenario import shipped_scenarios
+    from lcpersona.sim.suite import SUITE
+
+    if scenarios == "suite":
+        names: tuple[str, ...] = SUITE
+    elif scenarios == "paper":
+        names = ("three_vehicle",)
+    else:
+        names = tuple(x.strip() for x in scenarios.split(",") if x.strip())
+        unknown = [x for x in names if x not in shipped_scenarios()]
+        if unknown or not names:
+            raise DatasetError(
+                f"Unknown scenario(s) {', '.join(unknown) or '(none)'}; allowed: suite, paper, or "
+                f"{', '.join(shipped_scenarios())}."
+            )
     bar = tqdm(total=len(d), unit="sample", desc="sweep", file=sys.stderr, disable=None)
 
     def progress(done: int, total: int) -> None:
@@ -316,6 +337,7 @@ def sweep(
         stats = run_design(
             d, out, workers=workers, executor="dask" if (scheduler or dask_local) else "local",
             scheduler=scheduler, resume=resume, progress=progress, stall_timeout=stall_timeout, vehicle=vehicle,
+            scenarios=names,
         )  # fmt: skip
     except KeyboardInterrupt:
         bar.close()

@@ -93,7 +93,7 @@ def test_classify_batch_output_on_a_full_disk(
 
 
 def test_sweep_outputs_on_a_full_disk_are_complete_or_absent(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    run_design(space_filling(12, seed=3), tmp_path / "sweep", workers=2)
+    run_design(space_filling(12, seed=3), tmp_path / "sweep", workers=2, scenarios=("three_vehicle",))
     with SampleStore(tmp_path / "sweep" / "samples.sqlite") as s:
         frame = s.frame()
     analysis = None  # 12 samples are too few for the clustering; the tables are tested elsewhere

@@ -92,12 +92,15 @@ class Design:
         return StyleParams(**self.samples[i])
 
 
-def design_hash(design: Design, *, vehicle: str = "kinematic") -> str:
+def design_hash(design: Design, *, vehicle: str = "kinematic", scenarios: Sequence[str] = ("three_vehicle",)) -> str:
     """A fingerprint of the design's samples (order included) and of what runs them (the vehicle
-    model; the kinematic default keeps the fingerprints of stores made before the option)."""
+    model and the scenarios; kinematic on the paper's scenario keeps the fingerprints of stores
+    made before those options)."""
     rows: list[Any] = [[s[n] for n in PARAM_NAMES] for s in design.samples]
     if vehicle != "kinematic":
         rows.append(vehicle)
+    if tuple(scenarios) != ("three_vehicle",):
+        rows.append(list(scenarios))
     text = json.dumps(rows)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

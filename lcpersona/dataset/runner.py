@@ -8,6 +8,7 @@ whose solver was interrupted is retried, never stored as a result.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import time
@@ -24,6 +25,7 @@ from lcpersona.params import PARAM_NAMES, StyleParams
 from lcpersona.runners import TaskRunner
 from lcpersona.sim.kpi import KPI_NAMES, evaluate
 from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
+from lcpersona.sim.suite import SUITE
 
 __all__ = ["SweepStats", "run_design", "run_sample", "sample_seed"]
 
@@ -33,29 +35,46 @@ def sample_seed(seed: int, index: int) -> int:
     return (seed * 1_000_003 + index * 7_919) % (2**31 - 1)
 
 
-Payload = tuple[int, dict[str, float], int, str]
+Payload = tuple[int, dict[str, float], int, str, tuple[str, ...]]
 
 
 def run_sample(payload: Payload) -> dict[str, Any]:
-    """Run one sample (id, parameters, seed) and return its stored row. Top-level so worker
-    processes and Dask can import it."""
+    """Run one sample (id, parameters, seed, vehicle model, scenarios) on every scenario and return
+    its stored row: the clustering features are the means over the scenarios of each run's mean
+    KPIs; ``per_scenario`` keeps every scenario's own (JSON). A sample is valid when it is valid on
+    every scenario. Top-level so worker processes and Dask can import it."""
     from lcpersona import __version__
+    from lcpersona.sim.scenario import load_scenario
 
-    idx, values, seed, model = payload
+    idx, values, seed, model, scenarios = payload
     t0 = time.perf_counter()
     params = StyleParams(**values)
+    config = SimConfig(model=VehicleModel.parse(model))
     row: dict[str, Any] = {"id": idx, **values, "seed": seed, "version": __version__}
-    try:
-        report = evaluate(simulate(params, config=SimConfig(model=VehicleModel.parse(model))))
-    except SimulationError as exc:  # the run could not start (e.g. no first plan): an invalid sample
-        row.update(valid=0, reason=f"planning failure ({exc})", n_lane_changes=0, wall_s=time.perf_counter() - t0)
-        return row
-    row["valid"] = int(report.valid)
-    row["reason"] = report.invalid_reason
-    row["n_lane_changes"] = len(report.events)
+    per: dict[str, dict[str, Any]] = {}
+    reasons: list[str] = []
+    n_changes = 0
+    for name in scenarios:
+        try:
+            report = evaluate(simulate(params, load_scenario(name), config))
+        except SimulationError as exc:  # the run could not start: an invalid sample
+            reasons.append(f"{name}: planning failure ({exc})")
+            per[name] = {"valid": False}
+            continue
+        n_changes += len(report.events)
+        if not report.valid:
+            reasons.append(f"{name}: {report.invalid_reason}" if len(scenarios) > 1 else report.invalid_reason)
+        per[name] = {"valid": report.valid, "n_lane_changes": len(report.events)}
+        for k in KPI_NAMES:
+            v = report.summary[f"{k}_mean"]
+            per[name][k] = None if (isinstance(v, float) and math.isnan(v)) else v
+    row["valid"] = int(not reasons)
+    row["reason"] = reasons[0] if reasons else ""
+    row["n_lane_changes"] = n_changes
     for k in KPI_NAMES:
-        v = report.summary[f"{k}_mean"]
-        row[k] = None if (isinstance(v, float) and math.isnan(v)) else v
+        vals = [p[k] for p in per.values() if p.get(k) is not None]
+        row[k] = float(sum(vals) / len(vals)) if len(vals) == len(scenarios) else None
+    row["per_scenario"] = json.dumps(per) if len(scenarios) > 1 else None
     row["wall_s"] = time.perf_counter() - t0
     return row
 
@@ -73,8 +92,10 @@ class SweepStats:
     retried: int = 0
 
 
-def _payloads(design: Design, todo: list[int], model: str) -> list[Payload]:
-    return [(i, {n: design.samples[i][n] for n in PARAM_NAMES}, sample_seed(design.seed, i), model) for i in todo]
+def _payloads(design: Design, todo: list[int], model: str, scenarios: tuple[str, ...]) -> list[Payload]:
+    return [
+        (i, {n: design.samples[i][n] for n in PARAM_NAMES}, sample_seed(design.seed, i), model, scenarios) for i in todo
+    ]
 
 
 def run_design(
@@ -88,6 +109,7 @@ def run_design(
     progress: Callable[[int, int], None] | None = None,
     stall_timeout: float = 600.0,
     vehicle: str = "kinematic",
+    scenarios: tuple[str, ...] | None = None,
 ) -> SweepStats:
     """Run every sample of ``design`` not yet in ``out/samples.sqlite``.
 
@@ -100,11 +122,14 @@ def run_design(
         stall_timeout: give up when no sample finishes for this long [s].
         vehicle: the vehicle model every sample runs with (``kinematic`` or ``dynamic``); part of
             what the store holds, so a resume with another model is refused.
+        scenarios: the scenarios every sample runs on (default: the suite,
+            :data:`lcpersona.sim.suite.SUITE`; ``("three_vehicle",)`` is the paper's scenario alone).
     """
     from lcpersona import __version__
 
     n_workers = workers or os.cpu_count() or 1
     model = VehicleModel.parse(vehicle).value
+    names = tuple(scenarios) if scenarios is not None else SUITE
     runner: TaskRunner[Payload, dict[str, Any]] = TaskRunner(
         run_sample, workers=n_workers, executor=executor, scheduler=scheduler, stall_timeout=stall_timeout
     )
@@ -113,13 +138,14 @@ def run_design(
     store = SampleStore(Path(out) / "samples.sqlite")
     try:
         store.claim(
-            {"design_hash": design_hash(design, vehicle=model), "vehicle": model, "kind": design.kind,
+            {"design_hash": design_hash(design, vehicle=model, scenarios=names), "vehicle": model,
+             "scenarios": list(names), "kind": design.kind,
              "seed": design.seed, "n": len(design), "description": design.description, "version": __version__},
             resume=resume,
         )  # fmt: skip
         done = store.done_ids()
         todo = [i for i in range(len(design)) if i not in done]
-        payloads = _payloads(design, todo, model)
+        payloads = _payloads(design, todo, model, names)
         n_done = len(design) - len(todo)
         if progress:
             progress(n_done, len(design))

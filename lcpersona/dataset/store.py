@@ -27,6 +27,7 @@ __all__ = ["SampleStore", "describe_design"]
 
 COLUMNS: tuple[str, ...] = (
     "id", *PARAM_NAMES, "seed", "version", "valid", "reason", "n_lane_changes", *KPI_NAMES, "wall_s",
+    "per_scenario",
 )  # fmt: skip
 
 
@@ -44,6 +45,8 @@ def describe_design(meta: dict[str, Any]) -> str:
     parts.append(f"--seed {meta.get('seed', '?')}")
     if meta.get("vehicle", "kinematic") != "kinematic":
         parts.append(f"--vehicle {meta['vehicle']}")
+    if meta.get("scenarios") and list(meta["scenarios"]) != ["three_vehicle"]:
+        parts.append(f"--scenarios {','.join(meta['scenarios'])}")
     return " ".join(parts) + f" ({meta.get('n', '?')} samples)"
 
 
@@ -73,11 +76,14 @@ class SampleStore:
                 + [f"{c} REAL" for c in PARAM_NAMES]
                 + ["seed INTEGER", "version TEXT", "valid INTEGER", "reason TEXT", "n_lane_changes INTEGER"]
                 + [f"{c} REAL" for c in KPI_NAMES]
-                + ["wall_s REAL"]
+                + ["wall_s REAL", "per_scenario TEXT"]
             )
             with self._tx():
                 self._db.execute(f"CREATE TABLE IF NOT EXISTS samples ({cols})")
                 self._db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
+                have = {r[1] for r in self._db.execute("PRAGMA table_info(samples)")}
+                if "per_scenario" not in have:  # a store made before the scenario suite
+                    self._db.execute("ALTER TABLE samples ADD COLUMN per_scenario TEXT")
         except sqlite3.DatabaseError as exc:
             raise DatasetError(f"{self.path}: not a usable sample store ({exc}).") from None
         except OSError as exc:

@@ -488,11 +488,13 @@ class PiecewiseJerkQP:
         """
         if spec.n != self.n:
             raise PlanningError(f"This QP has {self.n} knots; the problem has {spec.n}.")
-        message = self._check_bounds(spec)
-        if message:
-            return self._failed(QPStatus.INVALID_BOUNDS, message)
-        Px, q, const = self._cost(spec)
         lo, hi = self._bounds(spec)
+        # one vectorised test first (NaN compares False); the row-by-row check only to explain a failure
+        if not (np.all(lo <= hi) and all(math.isfinite(v) for v in spec.x_init)):
+            message = self._check_bounds(spec)
+            if message:
+                return self._failed(QPStatus.INVALID_BOUNDS, message)
+        Px, q, const = self._cost(spec)
         setup_time = 0.0
         if self._solver is None or not warm_start:
             t0 = time.perf_counter()

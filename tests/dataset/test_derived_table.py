@@ -1,4 +1,5 @@
-"""The shipped derived table: it is what the sweep gives, and it keeps the style ordering."""
+"""The shipped derived table: it is what the default sweep (on the scenario suite) gives, and its
+rows form the dynamism ladder when re-driven on the suite."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from lcpersona.dataset.design import space_filling
 from lcpersona.params import Level, Style, StyleTable, derived_table
 from lcpersona.sim.kpi import evaluate
 from lcpersona.sim.simulation import simulate
+from lcpersona.sim.suite import load_suite
 
 
 @pytest.fixture(scope="module")
@@ -25,33 +27,34 @@ def test_rows_are_samples_of_the_default_sweep(table: StyleTable) -> None:
         assert design.params(sid) == table[key]
 
 
-def test_driving_the_derived_table_keeps_the_style_ordering(table: StyleTable) -> None:
-    means: dict[str, dict[str, float]] = {}
-    for style in Style:
-        reps = [evaluate(simulate(table[(style, lv)])) for lv in Level]
-        assert all(r.valid for r in reps), [r.invalid_reason for r in reps]
-        for lv, rep in zip(Level, reps, strict=True):
-            # the run reproduces the KPIs the sweep stored for that sample
-            assert rep.summary["T_lc_mean"] == pytest.approx(table.kpis(style, lv)["T_lc"], abs=1e-9)
-        means[style.value] = {
-            k: float(np.mean([r.summary[k] for r in reps])) for k in ("T_lc_mean", "max_abs_ay", "E_ay_mean")
-        }
-    agg, nor, con = (means[s.value] for s in Style)
-    assert agg["T_lc_mean"] < nor["T_lc_mean"] < con["T_lc_mean"]
-    assert agg["max_abs_ay"] > nor["max_abs_ay"] > con["max_abs_ay"]
-    assert agg["E_ay_mean"] > nor["E_ay_mean"] > con["E_ay_mean"]
+@pytest.fixture(scope="module")
+def suite_means(table: StyleTable) -> dict[tuple[Style, Level], dict[str, float]]:
+    """Every row re-driven on every suite scenario: the mean over the scenarios of each run's
+    T_lc, max|a_y| (mean of the per-change maxima) and E_ay, as the sweep stores them."""
+    scenarios = load_suite()
+    out = {}
+    for key in table:
+        reps = [evaluate(simulate(table[key], sc)) for sc in scenarios.values()]
+        assert all(r.valid for r in reps), (key, [r.invalid_reason for r in reps])
+        out[key] = {k: float(np.mean([r.summary[f"{k}_mean"] for r in reps])) for k in ("T_lc", "max_abs_ay", "E_ay")}
+    return out
 
 
-def test_the_rows_form_the_dynamism_ladder_when_re_driven(table: StyleTable) -> None:
+def test_re_driving_reproduces_the_stored_kpis(table: StyleTable, suite_means: dict) -> None:  # type: ignore[type-arg]
+    for key, m in suite_means.items():
+        for k, v in m.items():
+            assert v == pytest.approx(table.kpis(*key)[k], abs=1e-9), (key, k)
+
+
+def test_the_rows_form_the_dynamism_ladder_on_the_suite(suite_means: dict) -> None:  # type: ignore[type-arg]
     """aggressive L3 > L2 > L1 > every normal row > conservative L1 > L2 > L3 in dynamism: T_lc
-    increasing along that order, max|a_y| (mean of the per-change maxima) and E_ay decreasing."""
-    reps = {key: evaluate(simulate(table[key])) for key in table}
+    increasing along that order, max|a_y| and E_ay decreasing."""
     order = [(Style.AGGRESSIVE, Level.L3), (Style.AGGRESSIVE, Level.L2), (Style.AGGRESSIVE, Level.L1)]
-    order += sorted(((Style.NORMAL, lv) for lv in Level), key=lambda k: reps[k].summary["T_lc_mean"])
+    order += sorted(((Style.NORMAL, lv) for lv in Level), key=lambda k: suite_means[k]["T_lc"])
     order += [(Style.CONSERVATIVE, Level.L1), (Style.CONSERVATIVE, Level.L2), (Style.CONSERVATIVE, Level.L3)]
-    t = [reps[k].summary["T_lc_mean"] for k in order]
-    ay = [reps[k].summary["max_abs_ay_mean"] for k in order]
-    e = [reps[k].summary["E_ay_mean"] for k in order]
+    t = [suite_means[k]["T_lc"] for k in order]
+    ay = [suite_means[k]["max_abs_ay"] for k in order]
+    e = [suite_means[k]["E_ay"] for k in order]
     assert all(a < b for a, b in pairwise(t)), t
     assert all(a > b for a, b in pairwise(ay)), ay
     assert all(a > b for a, b in pairwise(e)), e

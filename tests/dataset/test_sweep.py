@@ -20,6 +20,7 @@ from lcpersona.errors import DatasetError
 
 N = 10
 SEED = 7
+PAPER = ("three_vehicle",)  # the reliability tests run on the paper's scenario alone (4x faster)
 
 
 def frame(out: Path) -> pd.DataFrame:
@@ -30,7 +31,7 @@ def frame(out: Path) -> pd.DataFrame:
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory: pytest.TempPathFactory) -> pd.DataFrame:
     out = tmp_path_factory.mktemp("ref")
-    stats = run_design(space_filling(N, seed=SEED), out, workers=2)
+    stats = run_design(space_filling(N, seed=SEED), out, workers=2, scenarios=PAPER)
     assert stats.computed == N
     return frame(out)
 
@@ -44,7 +45,7 @@ def test_sweep_stores_every_sample_once(reference: pd.DataFrame) -> None:
 
 def test_sigkill_then_resume_finishes_without_loss_or_duplicates(tmp_path: Path, reference: pd.DataFrame) -> None:
     cmd = [sys.executable, "-m", "lcpersona", "sweep", "--n", str(N), "--seed", str(SEED), "--workers", "2",
-           "--out", str(tmp_path)]  # fmt: skip
+           "--out", str(tmp_path), "--scenarios", "paper"]  # fmt: skip
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     db = tmp_path / "samples.sqlite"
     deadline = time.time() + 120
@@ -71,17 +72,17 @@ def test_sigkill_then_resume_finishes_without_loss_or_duplicates(tmp_path: Path,
 
 def test_dask_local_cluster_gives_identical_results(tmp_path: Path, reference: pd.DataFrame) -> None:
     pytest.importorskip("distributed")
-    stats = run_design(space_filling(N, seed=SEED), tmp_path, workers=2, executor="dask")
+    stats = run_design(space_filling(N, seed=SEED), tmp_path, workers=2, executor="dask", scenarios=PAPER)
     assert stats.computed == N
     pd.testing.assert_frame_equal(frame(tmp_path), reference)
 
 
 def test_store_refuses_to_mix_sweeps(tmp_path: Path) -> None:
-    run_design(space_filling(2, seed=1), tmp_path, workers=1)
+    run_design(space_filling(2, seed=1), tmp_path, workers=1, scenarios=PAPER)
     with pytest.raises(DatasetError, match="already holds 2 samples of this sweep; pass --resume"):
-        run_design(space_filling(2, seed=1), tmp_path, workers=1)
+        run_design(space_filling(2, seed=1), tmp_path, workers=1, scenarios=PAPER)
     with pytest.raises(DatasetError, match="holds another sweep"):
-        run_design(space_filling(2, seed=2), tmp_path, workers=1, resume=True)
+        run_design(space_filling(2, seed=2), tmp_path, workers=1, resume=True, scenarios=PAPER)
     with SampleStore(tmp_path / "samples.sqlite") as s:
         assert s.count() == 2
 
@@ -128,7 +129,7 @@ def _wait_for_workers(proc: subprocess.Popen[str], n: int, timeout: float = 60.0
 
 def test_sigint_to_a_worker_stores_nothing_wrong_and_stdout_stays_json(tmp_path: Path, reference: pd.DataFrame) -> None:
     cmd = [sys.executable, "-m", "lcpersona", "sweep", "--n", str(N), "--seed", str(SEED), "--workers", "2",
-           "--out", str(tmp_path), "--json"]  # fmt: skip
+           "--out", str(tmp_path), "--json", "--scenarios", "paper"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     workers = _wait_for_workers(proc, 2)
     sent = 0
@@ -203,6 +204,24 @@ def test_two_concurrent_claims_of_one_folder_exactly_one_wins(tmp_path: Path) ->
             assert s.meta()["seed"] == winners[0]
         # once the winner is gone, the loser's design is still refused, by the options that made the store
         with pytest.raises(DatasetError) as info:
-            run_design(space_filling(2, seed=loser), out, workers=1, resume=True)
+            run_design(space_filling(2, seed=loser), out, workers=1, resume=True, scenarios=PAPER)
         assert f"--design space-filling --n 2 --seed {winners[0]} (2 samples)" in str(info.value)
         assert f"this one is --design space-filling --n 2 --seed {loser}" in str(info.value)
+
+
+def test_a_suite_sweep_keeps_every_scenarios_kpis_and_clusters_on_their_means(tmp_path: Path) -> None:
+    from lcpersona.sim.suite import SUITE
+
+    stats = run_design(space_filling(2, seed=SEED), tmp_path, workers=2)  # the default: the whole suite
+    assert stats.computed == 2
+    with SampleStore(tmp_path / "samples.sqlite") as s:
+        df = s.frame()
+        assert s.meta()["scenarios"] == list(SUITE)
+    for _, row in df.iterrows():
+        per = json.loads(row["per_scenario"])
+        assert list(per) == list(SUITE)
+        if row["valid"]:
+            assert all(p["valid"] and p["n_lane_changes"] >= 1 for p in per.values())
+            for k in ("T_lc", "max_abs_ay", "E_ay"):
+                assert row[k] == pytest.approx(sum(p[k] for p in per.values()) / len(SUITE), rel=1e-12)
+            assert row["n_lane_changes"] == sum(p["n_lane_changes"] for p in per.values())
