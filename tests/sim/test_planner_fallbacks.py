@@ -61,3 +61,23 @@ def test_slow_with_a_stopped_car_close_ahead_pulls_out_without_touching_it() -> 
     assert res.trace["t"].iloc[-1] == pytest.approx(sc.duration)
     assert _min_gap(tr, "stopped", res.vehicle.length, res.vehicle.wheel_base, 4.8) > 1.0
     assert tr["s"].iloc[-1] > 40.0 and tr["lane"].iloc[-1] == 1  # it got past, in the left lane
+
+
+def test_curvature_speed_limit_and_the_above_limit_relaxation() -> None:
+    from lcpersona.sim.planner import MAX_LATERAL_ACCELERATION, Planner, PlanStart
+    from lcpersona.vehicle import DEFAULT_VEHICLE
+
+    sc = load_scenario("above_limit")  # 100 km/h limit
+    planner = Planner(sc.road, DEFAULT_VEHICLE, cruise_speed=sc.ego.cruise, speed_limit=sc.speed_limit)
+    path_s = np.arange(0.0, 300.0, 0.5)
+    kappa = np.where(path_s > 100.0, 0.02, 0.0)  # a bend of R = 50 m starting 100 m ahead
+    start = PlanStart(s=0.0, v=20.0, a=0.0, l=0.0, dl=0.0, ddl=0.0)
+    s_ref = start.s + 20.0 * np.arange(71) * 0.1
+    v_lim = planner._v_limit(start, s_ref, path_s, kappa)
+    bend = np.sqrt(MAX_LATERAL_ACCELERATION / 0.02)  # 14.1 m/s
+    assert v_lim[0] == pytest.approx(sc.speed_limit)  # on the straight: the road's limit
+    # in the bend: sqrt(a_lat / kappa), but never below what braking at 2 m/s^2 from v0 reaches
+    assert v_lim[-1] == pytest.approx(max(bend, 20.0 - 2.0 * 7.0))
+    fast = PlanStart(s=0.0, v=35.0, a=0.0, l=0.0, dl=0.0, ddl=0.0)  # above the 27.8 m/s limit
+    v_fast = planner._v_limit(fast, fast.s + 35.0 * np.arange(71) * 0.1, path_s, np.zeros_like(path_s))
+    assert np.all(v_fast == pytest.approx(35.0))  # Apollo's relaxation: max(limit, v0)
