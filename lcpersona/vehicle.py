@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass
 
 from lcpersona.errors import ParameterError
+from lcpersona.validation import check_range
 
 __all__ = ["DEFAULT_VEHICLE", "VehicleParams"]
 
@@ -40,17 +41,10 @@ class VehicleParams:
     def __post_init__(self) -> None:
         for name in ("wheel_base", "length", "width", "steer_ratio", "max_steer_wheel_angle",
                      "max_steer_wheel_rate", "max_acceleration"):  # fmt: skip
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ParameterError(
-                    f"The {name!r} parameter of VehicleParams must be a float in the range (0, inf). "
-                    f"Got {value!r} instead."
-                )
-        if not (math.isfinite(self.max_deceleration) and self.max_deceleration < 0):
-            raise ParameterError(
-                "The 'max_deceleration' parameter of VehicleParams must be a float in the range (-inf, 0). "
-                f"Got {self.max_deceleration!r} instead."
-            )
+            check_range("VehicleParams", name, getattr(self, name), low=0.0, high=math.inf, low_open=True,
+                        high_open=True, error=ParameterError)  # fmt: skip
+        check_range("VehicleParams", "max_deceleration", self.max_deceleration, low=-math.inf, high=0.0,
+                    low_open=True, high_open=True, error=ParameterError)  # fmt: skip
 
     @property
     def max_steer_angle(self) -> float:

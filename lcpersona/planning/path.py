@@ -16,7 +16,6 @@ weight on l_{N-1}, where the primed weights are the style's weights times a spee
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import Enum
 
@@ -32,6 +31,7 @@ from lcpersona.planning.qp import (
     QPStatus,
     QPWorkspaces,
 )
+from lcpersona.validation import check_finite
 from lcpersona.vehicle import DEFAULT_VEHICLE, VehicleParams
 
 __all__ = [
@@ -121,10 +121,8 @@ class PathProblem:
     weight_scaling: LateralWeightScaling = LateralWeightScaling.SPEED
 
     def __post_init__(self) -> None:
-        for name in ("l0", "dl0", "ddl0", "speed", "length", "ds", "l_target", "end_weight"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise PlanningError(f"PathProblem.{name} must be a finite number. Got {value!r} instead.")
+        names = ("l0", "dl0", "ddl0", "speed", "length", "ds", "l_target", "end_weight")
+        check_finite("PathProblem", self, names, PlanningError)
         if self.speed < 0:
             raise PlanningError(f"PathProblem.speed must be >= 0 m/s. Got {self.speed!r} instead.")
         if self.ds <= 0 or self.length <= 0:

@@ -23,18 +23,12 @@ from lcpersona.planning.qp import (
     QPStatus,
     QPWorkspaces,
 )
+from lcpersona.validation import check_finite
 
 __all__ = ["MAX_KNOTS", "SpeedOptimizer", "SpeedPlan", "SpeedProblem", "plan_speed"]
 
 #: The most knots a speed QP may have (Apollo's has 71).
 MAX_KNOTS = 5_000
-
-
-def _finite(obj: object, names: tuple[str, ...]) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise PlanningError(f"{type(obj).__name__}.{name} must be a finite number. Got {value!r} instead.")
 
 
 FloatArray = npt.NDArray[np.float64]
@@ -71,7 +65,7 @@ class SpeedProblem:
     v_penalty: FloatArray | None = None
 
     def __post_init__(self) -> None:
-        _finite(self, ("s0", "v0", "a0", "v_cruise", "dt", "horizon"))
+        check_finite("SpeedProblem", self, ("s0", "v0", "a0", "v_cruise", "dt", "horizon"), PlanningError)
         if self.v0 < 0 or self.v_cruise < 0:
             raise PlanningError(f"v0 and v_cruise must be >= 0 m/s; got v0={self.v0!r}, v_cruise={self.v_cruise!r}.")
         if self.dt <= 0 or self.horizon <= 0:

@@ -86,6 +86,9 @@ class LQRTracker:
         self.dt = dt
         self.gains = gains
         self.cf, self.cr = chassis.axle_stiffness()
+        # Apollo's feedforward: L kappa + K_v v^2 kappa - k3 (lr kappa - lf m v^2 kappa / (cr L))
+        self._kv = chassis.mass * (chassis.lr / self.cf - chassis.lf / self.cr) / chassis.wheel_base
+        self._lf_m_over_cr_l = chassis.lf * chassis.mass / (self.cr * chassis.wheel_base)
         self._cache: dict[int, npt.NDArray[np.float64]] = {}
         self._integral = 0.0
 
@@ -129,14 +132,8 @@ class LQRTracker:
         k = self._gain(vv)
         state = np.array([e_y, vv * math.sin(e_psi), e_psi, r - vv * kappa_ref])
         feedback = -float(k @ state)
-        # Apollo's feedforward: L kappa + K_v v^2 kappa - k3 (lr kappa - lf m v^2 kappa / (cr L))
-        L = c.wheel_base
-        kv = c.mass * (c.lr / self.cf - c.lf / self.cr) / L
-        ff = (
-            L * kappa_ref
-            + kv * vv * vv * kappa_ref
-            - k[2] * (c.lr * kappa_ref - c.lf * c.mass * vv * vv * kappa_ref / (self.cr * L))
-        )
+        v2k = vv * vv * kappa_ref
+        ff = c.wheel_base * kappa_ref + self._kv * v2k - k[2] * (c.lr * kappa_ref - self._lf_m_over_cr_l * v2k)
         return float(feedback + ff)
 
     def longitudinal(self, s: float, v: float, s_ref: float, v_ref: float, a_ref: float) -> float:

@@ -68,7 +68,6 @@ class Plan:
     path_l: FloatArray
     path_dl: FloatArray
     path_ddl: FloatArray
-    ok: bool
     message: str = ""  # "fallback: path" / "fallback: speed" when a fallback made the plan
 
     def at_time(self, t: float) -> tuple[float, float, float]:
@@ -143,8 +142,6 @@ class Planner:
         self.speed_time = 0.0
         self.path_time = 0.0
         self.failures = 0  # cycles in which a QP failed and a fallback was used
-        self.path_fallbacks = 0
-        self.speed_fallbacks = 0
 
     # ------------------------------------------------------------------ path
     def _corridor(
@@ -271,7 +268,7 @@ class Planner:
         reachable = np.maximum(start.v + COMFORT_DECELERATION * self._speed_t, 0.0)
         return np.maximum(np.minimum(base, curve), np.minimum(reachable, base))
 
-    def _stop_profile(self, t: float, start: PlanStart, s_upper: FloatArray) -> tuple[FloatArray, ...]:
+    def _stop_profile(self, start: PlanStart, s_upper: FloatArray) -> tuple[FloatArray, ...]:
         """Brake at the constant deceleration that stops the car before the first blocked station
         (at least 1 m/s^2, at most the vehicle's), then stand still."""
         tk = self._speed_t
@@ -294,7 +291,6 @@ class Planner:
             start = PlanStart(s=start.s, v=0.0, a=max(start.a, 0.0), l=start.l, dl=start.dl, ddl=start.ddl)
         found = self._path(start, lane, params, others, period)
         if found is None:
-            self.path_fallbacks += 1
             fallback = "path"
             n = round(self.path_length / PATH_DS) + 1
             rel = np.arange(n) * PATH_DS
@@ -324,14 +320,13 @@ class Planner:
         if speed.ok:
             st, sv, sa = speed.s, speed.v, speed.a
         else:
-            self.speed_fallbacks += 1
             fallback = "speed" if not fallback else "path+speed"
-            st, sv, sa = self._stop_profile(t, start, s_upper)
+            st, sv, sa = self._stop_profile(start, s_upper)
         if fallback:
             self.failures += 1
         return Plan(
             t0=t, t=self._speed_t, s=st, v=sv, a=sa, path_s=path_s, path_l=path_l, path_dl=path_dl,
-            path_ddl=path_ddl, ok=True, message=f"fallback: {fallback}" if fallback else "",
+            path_ddl=path_ddl, message=f"fallback: {fallback}" if fallback else "",
         )  # fmt: skip
 
 

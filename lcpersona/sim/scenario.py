@@ -20,6 +20,7 @@ seconds over ``change_duration`` (default 3 s): a cut-in when it lands in front 
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import re
@@ -281,8 +282,10 @@ def load_yaml(text: str) -> Any:
     return yaml.load(text, Loader=_Loader)
 
 
+@functools.cache
 def shipped_scenarios() -> dict[str, str]:
-    """Names of the scenarios shipped in ``lcpersona/data/scenarios`` -> their first comment line."""
+    """Names of the scenarios shipped in ``lcpersona/data/scenarios`` -> their first comment line
+    (read once per process: the package's data do not change under it)."""
     folder = resources.files("lcpersona") / "data" / "scenarios"
     out = {}
     for ref in sorted(folder.iterdir(), key=lambda r: r.name):
@@ -292,13 +295,19 @@ def shipped_scenarios() -> dict[str, str]:
     return out
 
 
+@functools.cache
+def _shipped(name: str) -> Scenario:
+    """A shipped scenario, parsed once per process (a Scenario is immutable)."""
+    ref = resources.files("lcpersona") / "data" / "scenarios" / f"{name}.yaml"
+    return _parse(load_yaml(ref.read_text(encoding="utf-8")), f"{name}.yaml")
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario from a .yaml/.yml, .toml or .json file, or a shipped scenario by name
     (:func:`shipped_scenarios`, e.g. ``"blocked_stopped_car"``)."""
     name = str(path)
     if not Path(name).exists() and name in shipped_scenarios():
-        ref = resources.files("lcpersona") / "data" / "scenarios" / f"{name}.yaml"
-        return _parse(load_yaml(ref.read_text(encoding="utf-8")), f"{name}.yaml")
+        return _shipped(name)
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix not in (".yaml", ".yml", ".toml", ".json"):
@@ -319,9 +328,4 @@ def load_scenario(path: str | Path) -> Scenario:
     return _parse(data, str(p))
 
 
-def _default() -> Scenario:
-    ref = resources.files("lcpersona") / "data" / "scenarios" / "three_vehicle.yaml"
-    return _parse(load_yaml(ref.read_text(encoding="utf-8")), "three_vehicle.yaml")
-
-
-DEFAULT_SCENARIO = _default()
+DEFAULT_SCENARIO = _shipped("three_vehicle")

@@ -20,6 +20,7 @@ from lcpersona.sim.scenario import DEFAULT_SCENARIO, Scenario
 from lcpersona.sim.single_track import BMW_320I, BMW_320I_VEHICLE, ChassisParams, DynamicSingleTrack, DynamicState
 from lcpersona.sim.traffic import ConstantSpeedVehicle, LaneChangingVehicle, TrafficVehicle, VehicleSnapshot
 from lcpersona.sim.vehicle import BicycleState, KinematicBicycle
+from lcpersona.validation import check_range
 from lcpersona.vehicle import DEFAULT_VEHICLE, VehicleParams
 
 __all__ = ["SimConfig", "SimResult", "VehicleModel", "simulate"]
@@ -88,12 +89,8 @@ class SimConfig:
     def __post_init__(self) -> None:
         for name, lo, hi in (("control_dt", 1e-4, 0.1), ("plan_period", 1e-3, 1.0), ("done_gap", 0.0, 1e4),
                              ("done_hold", 0.0, 600.0)):  # fmt: skip
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (lo <= value <= hi):
-                raise SimulationError(
-                    f"The {name!r} parameter of SimConfig must be a float in the range [{lo:g}, {hi:g}]. "
-                    f"Got {value!r} instead."
-                )
+            check_range("SimConfig", name, getattr(self, name), low=lo, high=hi, low_open=False, high_open=False,
+                        error=SimulationError)  # fmt: skip
         if not isinstance(self.model, VehicleModel):
             object.__setattr__(self, "model", VehicleModel.parse(self.model))
         if self.plan_period < self.control_dt:
@@ -151,9 +148,7 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
             f"{scenario.duration:g} s at {cfg.control_dt:g} s per step is {steps:,} steps; at most {MAX_STEPS:,} "
             "are allowed (shorten the scenario or enlarge control_dt)."
         )
-    plan_every = round(cfg.plan_period / cfg.control_dt)
-    if plan_every < 1:
-        raise SimulationError("plan_period must be at least one control step.")
+    plan_every = round(cfg.plan_period / cfg.control_dt)  # >= 1: SimConfig checks it
 
     traffic: list[TrafficVehicle] = [
         ConstantSpeedVehicle(t.name, s=t.s, l=road.lane_center(t.lane), v=t.speed, length=t.length, width=t.width)

@@ -35,6 +35,7 @@ import math
 from dataclasses import dataclass, fields
 
 from lcpersona.errors import ParameterError
+from lcpersona.validation import check_range
 from lcpersona.vehicle import VehicleParams
 
 __all__ = ["BMW_320I", "BMW_320I_VEHICLE", "ChassisParams", "DynamicSingleTrack", "DynamicState"]
@@ -73,16 +74,8 @@ class ChassisParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float))
-                or not (math.isfinite(value) and value > 0)
-            ):
-                raise ParameterError(
-                    f"The {f.name!r} parameter of ChassisParams must be a float in the range (0, inf). "
-                    f"Got {value!r} instead."
-                )
+            check_range("ChassisParams", f.name, getattr(self, f.name), low=0.0, high=math.inf, low_open=True,
+                        high_open=True, error=ParameterError)  # fmt: skip
 
     @property
     def wheel_base(self) -> float:

@@ -217,6 +217,7 @@ def test_a_suite_sweep_keeps_every_scenarios_kpis_and_clusters_on_their_means(tm
     with SampleStore(tmp_path / "samples.sqlite") as s:
         df = s.frame()
         assert s.meta()["scenarios"] == list(SUITE)
+    assert df["valid"].any()  # so the checks below run on at least one sample
     for _, row in df.iterrows():
         per = json.loads(row["per_scenario"])
         assert list(per) == list(SUITE)
