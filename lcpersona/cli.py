@@ -442,6 +442,101 @@ def sensitivity(
         typer.echo(f"  excluded {name}: {reason}")
 
 
+def _progress_bar(desc: str, unit: str, total: int) -> tuple[Any, Any]:
+    """A tqdm bar on stderr (hidden when stderr is not a terminal) and a (done, total) callback."""
+    import sys
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, disable=None)
+
+    def progress(done: int, total: int) -> None:
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    return bar, progress
+
+
+def _names(value: str | None, parse: Any, everything: tuple[Any, ...]) -> tuple[Any, ...]:
+    """A comma-separated subset (None: all), each parsed (one-line error on a bad name)."""
+    if value is None:
+        return everything
+    picked = tuple(parse(x.strip()) for x in value.split(",") if x.strip())
+    return tuple(dict.fromkeys(picked)) or everything
+
+
+@command
+def evaluate(
+    table: Annotated[str, typer.Option(help="paper (default), derived, or a style table file.")] = "paper",
+    styles: Annotated[str | None, typer.Option(help="Comma-separated styles (default: all three).")] = None,
+    levels: Annotated[str | None, typer.Option(help="Comma-separated levels (default: L1,L2,L3).")] = None,
+    seeds: Annotated[int, typer.Option(min=1, max=1000, help="Drives per preset (traffic seeds 1..N).")] = 1,
+    density: Annotated[
+        float, typer.Option(min=0.0, max=60.0, callback=finite, help="Traffic density [vehicles per km and lane].")
+    ] = 12.0,
+    net: Annotated[str | None, typer.Option(help="A SUMO .net.xml (default: the shipped motorway).")] = None,
+    start_edge: Annotated[str | None, typer.Option(help="Route start edge (default: the longest path).")] = None,
+    end_edge: Annotated[str | None, typer.Option(help="Route end edge (with --start-edge).")] = None,
+    vehicle: Annotated[str, typer.Option(help="Ego vehicle model: dynamic (default) or kinematic.")] = "dynamic",
+    workers: Annotated[int | None, typer.Option(min=1, help="Worker processes (default: all cores).")] = None,
+    scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786.")] = None,
+    out: Annotated[
+        str | None, typer.Option(help="Write events/runs parquet, the table (CSV, Markdown) and figures here.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Complete drives of the presets through SUMO traffic on a motorway: the paper's KPI table."""
+    import os
+    from pathlib import Path
+
+    from lcpersona.evaluation.drive import DriveConfig
+    from lcpersona.evaluation.report import summary, summary_table, table_markdown, write_outputs
+    from lcpersona.evaluation.runner import evaluate_table
+    from lcpersona.files import prepare_output_dir
+    from lcpersona.params import Level, Style, StyleTable
+    from lcpersona.sim.simulation import VehicleModel
+    from lcpersona.sim.sumo_bridge import TrafficDemand
+
+    st = StyleTable.load(table)
+    picked_styles = _names(styles, Style.parse, tuple(Style))
+    picked_levels = _names(levels, Level.parse, tuple(Level))
+    cfg = DriveConfig(
+        net=Path(net) if net else None, start_edge=start_edge, end_edge=end_edge,
+        demand=TrafficDemand(density=density), model=VehicleModel.parse(vehicle),
+    )  # fmt: skip
+    if out:
+        prepare_output_dir(out, what="evaluation output folder")
+    n = len(picked_styles) * len(picked_levels) * seeds
+    bar, progress = _progress_bar("evaluate", "drive", n)
+    try:
+        ev = evaluate_table(
+            st, styles=picked_styles, levels=picked_levels, seeds=range(1, seeds + 1), config=cfg,
+            workers=workers or os.cpu_count() or 1, executor="dask" if scheduler else "local", scheduler=scheduler,
+            progress=progress,
+        )  # fmt: skip
+    finally:
+        bar.close()
+    result = write_outputs(ev, out) if out else summary(ev)
+    if as_json:
+        typer.echo(json.dumps(result))
+    else:
+        typer.echo(
+            f"{result['runs']} drive(s) on {Path(result['route']['net']).name} "
+            f"({result['route']['length_m'] / 1000:.2f} "
+            f"km, density {density:g} veh/km/lane, {cfg.model.value}): {result['lane_changes']} lane changes, "
+            f"{result['collisions']} collision(s)."
+        )
+        typer.echo(table_markdown(summary_table(ev)).rstrip())
+        sp = result["agreement"]["spearman"]
+        typer.echo("Spearman vs the paper's table: " + ", ".join(f"{k} {v}" for k, v in sp.items()))
+        if out:
+            typer.echo(f"Outputs in {out}/")
+    if ev.pending:
+        typer.echo(f"Warning: {len(ev.pending)} drive(s) kept failing and are missing from the table.", err=True)
+        raise typer.Exit(code=1)
+
+
 def _interpreter(backend: str, mode: str, model: str | None, base_url: str | None, k: int, fallback: bool,
                  timeout: float) -> Any:  # fmt: skip
     """The classifier for --backend/--mode (embedded needs no server)."""

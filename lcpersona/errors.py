@@ -8,7 +8,9 @@
      |    |                                    that is a status on the result)
      |    +-- SolverInterruptedError                a signal stopped OSQP: no result, retry the work
      +-- ScenarioError (also a ValueError)     bad scenario file or scenario content
+     |    +-- NetworkError                     bad road network (SUMO .net.xml), route or description
      +-- SimulationError                       the closed loop could not run
+     |    +-- TrafficError                     the traffic simulator (SUMO) failed
      +-- DatasetError                          sweep design, store or analysis problems
      +-- RagError                              RAG dataset, embedder, index, prompt problems
      |    +-- LLMError                         an LLM backend failed (carries backend and cause)
@@ -23,6 +25,7 @@ __all__ = [
     "DatasetError",
     "LLMError",
     "LcPersonaError",
+    "NetworkError",
     "OutputError",
     "ParameterError",
     "PlanningError",
@@ -30,6 +33,7 @@ __all__ = [
     "ScenarioError",
     "SimulationError",
     "SolverInterruptedError",
+    "TrafficError",
 ]
 
 
@@ -53,8 +57,16 @@ class ScenarioError(LcPersonaError, ValueError):
     """A scenario file or scenario object is invalid."""
 
 
+class NetworkError(ScenarioError):
+    """A road network file, a route through it, or a network description is invalid."""
+
+
 class SimulationError(LcPersonaError):
     """The closed-loop simulation could not run."""
+
+
+class TrafficError(SimulationError):
+    """The traffic simulator (SUMO) could not start or failed during a run."""
 
 
 class DatasetError(LcPersonaError):

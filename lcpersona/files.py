@@ -76,6 +76,15 @@ def check_output_file(path: str | Path, *, what: str = "output file") -> Path:
     return p
 
 
+def _file_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_FILE_MODE = _file_mode()
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on a clean exit it is fsynced and renamed to ``path``.
@@ -95,6 +104,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     os.close(fd)
     tmp = Path(tmp_name)
     try:
+        os.chmod(tmp, _FILE_MODE)  # mkstemp makes 0600; a finished output gets the usual umask mode
         yield tmp
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())

@@ -224,7 +224,7 @@ class Planner:
         tk = self._speed_t
         veh = self.vehicle
         s_upper = np.full(len(tk), np.inf)
-        v_ref = min(self.cruise, self.speed_limit)
+        v_ref = min(self.cruise, float(self.road.speed_limits(np.array([start.s]), self.speed_limit)[0]))
         s_ref = start.s + start.v * tk + 0.5 * (v_ref - start.v) * np.minimum(tk, 4.0) * tk / 4.0
         ahead = [o for o in others if o.s - o.length / 2 > start.s + self.front_offset]
         if ahead:
@@ -236,20 +236,39 @@ class Planner:
             d = np.linspace(self.center_offset - veh.length / 2, self.center_offset + veh.length / 2, FOOTPRINT_POINTS)
             ps = xs[:, None] + d[None, :] * np.cos(theta)[:, None]  # (stations, points)
             pl = ls[:, None] + d[None, :] * np.sin(theta)[:, None]
-        lo_road, hi_road = self.road.edges
+            pl_lo, pl_hi = float(pl.min()), float(pl.max())
+            s_far = float(ps.max())
         for o in ahead:
             half = veh.width / 2 + o.width / 2 + LATERAL_MARGIN
-            if o.dl == 0.0:
-                lat = (np.abs(pl - o.l) < half)[None, :, :]
-            else:  # a lane change under way: its offset moves on at its lateral speed (within the road)
-                lo_t = np.clip(o.l + o.dl * tk, lo_road, hi_road)
-                lat = np.abs(pl[None, :, :] - lo_t[:, None, None]) < half
-            if not lat.any():
-                continue
+            if o.s - o.length / 2 > s_far:
+                continue  # beyond every station the car can reach in the horizon
+            if o.dl == 0.0 and (o.l + half <= pl_lo or o.l - half >= pl_hi):
+                continue  # beside every body point of the whole path
             so = o.s + o.v * tk  # (T,)
-            # (T, stations, points): a body point inside the vehicle's box at time t
-            inside = lat & (np.abs(ps[None, :, :] - so[:, None, None]) < o.length / 2)
-            blocked = inside.any(axis=2)
+            if o.dl == 0.0:
+                lat2 = np.abs(pl - o.l) < half  # (stations, points)
+                rows = lat2.any(axis=1)
+                if not rows.any():
+                    continue
+                # the body points beside the vehicle are a contiguous run along the body (a straight
+                # line crossing a band), so "one of them inside its box" is "their station span
+                # [p_min, p_max] meets the box's (so - L/2, so + L/2)": (T, stations), not x points
+                p_min = np.where(lat2, ps, np.inf).min(axis=1)[rows]
+                p_max = np.where(lat2, ps, -np.inf).max(axis=1)[rows]
+                half_len = o.length / 2
+                hit = (p_max[None, :] > so[:, None] - half_len) & (p_min[None, :] < so[:, None] + half_len)
+                blocked = np.zeros((len(tk), len(xs)), dtype=bool)
+                blocked[:, rows] = hit
+            else:  # a lane change under way: it moves on at its lateral speed into the next lane's centre
+                w = self.road.lane_width
+                l_end = (math.floor(o.l / w + 0.5) + (1 if o.dl > 0 else -1)) * w
+                lo_t = np.clip(o.l + o.dl * tk, min(o.l, l_end), max(o.l, l_end))
+                lat = np.abs(pl[None, :, :] - lo_t[:, None, None]) < half
+                if not lat.any():
+                    continue
+                # (T, stations, points): a body point inside the vehicle's box at time t
+                inside = lat & (np.abs(ps[None, :, :] - so[:, None, None]) < o.length / 2)
+                blocked = inside.any(axis=2)
             first = np.where(blocked.any(axis=1), xs[np.argmax(blocked, axis=1)], np.inf)
             bound = first - (STOP_GAP if o.v < 0.5 else FOLLOW_MIN_GAP)
             s_upper = np.minimum(s_upper, bound)
@@ -261,11 +280,14 @@ class Planner:
 
     def _v_limit(self, start: PlanStart, s_ref: FloatArray, path_s: FloatArray, kappa: FloatArray) -> FloatArray:
         """Per speed knot: the road limit (at least v0, Apollo's relaxation) and the curvature limit."""
-        base = max(self.speed_limit, start.v)
+        reachable = np.maximum(start.v + COMFORT_DECELERATION * self._speed_t, 0.0)
+        if self.road.limit_s:  # limits along the road: each knot's own, eased in at comfortable braking
+            base = np.maximum(self.road.speed_limits(s_ref, self.speed_limit), reachable)
+        else:
+            base = np.full(len(s_ref), max(self.speed_limit, start.v))
         kappa_at = np.interp(s_ref, path_s, np.abs(kappa))
         curve = np.sqrt(self.max_lateral_acceleration / np.maximum(kappa_at, 1e-6))
         # never below what the car can reach braking comfortably from v0 (the QP stays feasible)
-        reachable = np.maximum(start.v + COMFORT_DECELERATION * self._speed_t, 0.0)
         return np.maximum(np.minimum(base, curve), np.minimum(reachable, base))
 
     def _stop_profile(self, start: PlanStart, s_upper: FloatArray) -> tuple[FloatArray, ...]:
@@ -302,9 +324,10 @@ class Planner:
             path_s = np.asarray(start.s + path.s, dtype=np.float64)
             path_l, path_dl, path_ddl = path.l + center, path.dl, path.ddl
         s_upper, s_ref = self._st_bounds(start, path_s, path_l, path_dl, others)
-        kappa = np.array([self.road.reference.curvature(x) for x in path_s[::CURVATURE_EVERY]])
+        coarse = path_s[::CURVATURE_EVERY]
         kappa = np.asarray(
-            np.interp(path_s, path_s[::CURVATURE_EVERY], kappa) + path_ddl / (1.0 + path_dl**2) ** 1.5, dtype=np.float64
+            np.interp(path_s, coarse, self.road.reference.curvatures(coarse)) + path_ddl / (1.0 + path_dl**2) ** 1.5,
+            dtype=np.float64,
         )
         v_limit = self._v_limit(start, s_ref, path_s, kappa)
         problem = SpeedProblem(

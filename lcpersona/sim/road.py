@@ -2,17 +2,25 @@
 
 Lanes are numbered from the right: lane 0 is the rightmost, lane k's centre is at
 l = k * lane_width in the road's Frenet frame (whose reference line is lane 0's centre).
+A reference line is straight (:class:`StraightLine`) or any smooth curve given as a polyline
+(:class:`PolylineLine`: arcs, clothoids, a lane centre read from a SUMO network).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
 
 from lcpersona.errors import ScenarioError
 
-__all__ = ["ReferenceLine", "Road", "StraightLine"]
+__all__ = ["PolylineLine", "ReferenceLine", "Road", "StraightLine"]
+
+FloatArray = npt.NDArray[np.float64]
 
 
 class ReferenceLine(Protocol):
@@ -32,6 +40,10 @@ class ReferenceLine(Protocol):
 
     def curvature(self, s: float) -> float:
         """Curvature of the line at s [1/m]."""
+        ...
+
+    def curvatures(self, s: FloatArray) -> FloatArray:
+        """Curvature at many stations at once [1/m]."""
         ...
 
 
@@ -58,6 +70,172 @@ class StraightLine:
     def curvature(self, s: float) -> float:
         return 0.0
 
+    def curvatures(self, s: FloatArray) -> FloatArray:
+        return np.zeros(len(s))
+
+
+#: Resampling step of a polyline reference line [m].
+POLYLINE_DS = 1.0
+#: Length of the moving average that smooths a polyline's curvature [m]: removes the kinks of a coarse
+#: source polyline and its coordinate rounding (0.01 m in SUMO networks: 1e-4 1/m of noise on 10 m
+#: chords) and spreads a curve's entry like a short transition curve.
+CURVATURE_SMOOTHING = 50.0
+WALK_SLACK = 0.05  # [m] how far past a segment's end a projection may fall and still belong to it
+
+
+class PolylineLine:
+    """A curved reference line through the points ``(x, y)`` (at least two, in driving order).
+
+    The points are resampled every :data:`POLYLINE_DS` metres along their arc length. The heading
+    is the tangent of that polyline, interpolated between knots, and the curvature the derivative
+    of the unwrapped heading, smoothed over :data:`CURVATURE_SMOOTHING` metres. Beyond either end
+    the line continues straight. :meth:`to_sl` projects onto the nearest segment; it starts its
+    search where the previous call ended, so following one car is O(1) per call.
+    """
+
+    def __init__(self, x: Sequence[float] | FloatArray, y: Sequence[float] | FloatArray) -> None:
+        px, py = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+        if px.shape != py.shape or px.ndim != 1 or len(px) < 2:
+            raise ScenarioError("A polyline reference line needs two equal-length 1-D coordinate lists of >= 2 points.")
+        if not (np.all(np.isfinite(px)) and np.all(np.isfinite(py))):
+            raise ScenarioError("A polyline reference line's coordinates must be finite numbers.")
+        seg = np.hypot(np.diff(px), np.diff(py))
+        keep = np.concatenate([[True], seg > 1e-6])  # drop repeated points (where two lane shapes meet)
+        px, py = px[keep], py[keep]
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(px), np.diff(py)))])
+        if arc[-1] < 2 * POLYLINE_DS:
+            raise ScenarioError(f"A polyline reference line must be at least {2 * POLYLINE_DS:g} m long.")
+        n = int(arc[-1] // POLYLINE_DS) + 1
+        s = np.arange(n) * POLYLINE_DS
+        self.x = np.interp(s, arc, px)
+        self.y = np.interp(s, arc, py)
+        self.s = s
+        self.length = float(s[-1])
+        dx, dy = np.diff(self.x), np.diff(self.y)
+        seg_heading = np.unwrap(np.arctan2(dy, dx))
+        self._tx, self._ty = np.cos(seg_heading), np.sin(seg_heading)
+        # knot headings: the mean of the two segments meeting there
+        th = np.concatenate([[seg_heading[0]], 0.5 * (seg_heading[1:] + seg_heading[:-1]), [seg_heading[-1]]])
+        self._theta = th
+        kappa = np.gradient(th, s)
+        w = max(round(CURVATURE_SMOOTHING / POLYLINE_DS), 1)
+        if w > 1 and n > w:
+            pad = np.pad(kappa, (w // 2, w - 1 - w // 2), mode="edge")
+            kappa = np.convolve(pad, np.ones(w) / w, mode="valid")
+        self._kappa = kappa
+        self._hint = 0
+        self._segments = len(dx)
+
+    @classmethod
+    def from_arcs(
+        cls, pieces: Sequence[tuple[float, float]], *, x0: float = 0.0, y0: float = 0.0, theta0: float = 0.0,
+        step: float = 2.0,
+    ) -> PolylineLine:  # fmt: skip
+        """A line of straight pieces and circular arcs: ``(length [m], curvature [1/m])`` each
+        (curvature 0 = straight, > 0 turns left), sampled every ``step`` metres."""
+        xs, ys = [x0], [y0]
+        x, y, th = x0, y0, theta0
+        for length, kappa in pieces:
+            if length <= 0 or not math.isfinite(length) or not math.isfinite(kappa):
+                raise ScenarioError(f"An arc piece needs a length > 0 and a finite curvature. Got {length}, {kappa}.")
+            k = max(math.ceil(length / step), 1)
+            h = length / k
+            for _ in range(k):
+                if abs(kappa) < 1e-12:
+                    x, y = x + h * math.cos(th), y + h * math.sin(th)
+                else:
+                    th1 = th + kappa * h
+                    x += (math.sin(th1) - math.sin(th)) / kappa
+                    y -= (math.cos(th1) - math.cos(th)) / kappa
+                    th = th1
+                xs.append(x)
+                ys.append(y)
+        return cls(xs, ys)
+
+    def _locate(self, s: float) -> tuple[int, float]:
+        """Segment index and the station inside it (negative / beyond its end off the line's ends)."""
+        i = min(max(int(s / POLYLINE_DS), 0), self._segments - 1)
+        return i, s - i * POLYLINE_DS
+
+    def to_xy(self, s: float, l: float) -> tuple[float, float]:
+        i, u = self._locate(s)
+        th = self.heading(s)
+        px = self.x[i] + u * self._tx[i]
+        py = self.y[i] + u * self._ty[i]
+        return float(px - l * math.sin(th)), float(py + l * math.cos(th))
+
+    def to_sl(self, x: float, y: float) -> tuple[float, float]:
+        i = self._hint
+        last = self._segments - 1
+        xs, ys, tx, ty = self.x, self.y, self._tx, self._ty
+        # walk from the last answer to the segment whose span contains the point's projection
+        for _ in range(self._segments + 1):
+            u = (x - xs[i]) * tx[i] + (y - ys[i]) * ty[i]
+            # (a point off the line's convex side can project just past both segments of a knot)
+            if u < -WALK_SLACK and i > 0:
+                i -= max(min(int(-u / POLYLINE_DS), i), 1)
+            elif u > POLYLINE_DS + WALK_SLACK and i < last:
+                i += max(min(int(u / POLYLINE_DS), last - i), 1)
+            else:
+                break
+        if abs(u) > 50.0 * POLYLINE_DS or (x - xs[i]) ** 2 + (y - ys[i]) ** 2 > 2500.0:
+            i = self._nearest(x, y)
+            u = (x - xs[i]) * tx[i] + (y - ys[i]) * ty[i]
+        self._hint = i
+        s = i * POLYLINE_DS + u
+        # one correction along the interpolated heading: the inverse of to_xy to within 3 mm (R >= 150 m)
+        th = self.heading(s)
+        c, sn = math.cos(th), math.sin(th)
+        s += ((x - xs[i] - u * tx[i]) * c + (y - ys[i] - u * ty[i]) * sn) / max(tx[i] * c + ty[i] * sn, 0.5)
+        j, w = self._locate(s)
+        th = self.heading(s)
+        px, py = xs[j] + w * tx[j], ys[j] + w * ty[j]
+        return float(s), float(-(x - px) * math.sin(th) + (y - py) * math.cos(th))
+
+    def _nearest(self, x: float, y: float) -> int:
+        """The segment whose start is nearest to (x, y) (a global search, when the walk is lost)."""
+        d = (self.x[:-1] - x) ** 2 + (self.y[:-1] - y) ** 2
+        i = int(np.argmin(d))
+        # prefer the segment on whose span the point projects
+        if i > 0 and (x - self.x[i]) * self._tx[i] + (y - self.y[i]) * self._ty[i] < 0:
+            i -= 1
+        return i
+
+    def to_sl_near(
+        self, x: FloatArray, y: FloatArray, s_hint: float, window: float = 400.0
+    ) -> tuple[FloatArray, FloatArray]:
+        """Frenet coordinates of many points near station ``s_hint`` (within ``window`` metres
+        along the line): one vectorised nearest-knot search, then :meth:`to_sl` from there."""
+        n = len(x)
+        out_s, out_l = np.empty(n), np.empty(n)
+        if n == 0:
+            return out_s, out_l
+        lo = max(int((s_hint - window) / POLYLINE_DS), 0)
+        hi = min(int((s_hint + window) / POLYLINE_DS) + 1, self._segments)
+        kx, ky = self.x[lo:hi], self.y[lo:hi]
+        near = lo + np.argmin((x[:, None] - kx[None, :]) ** 2 + (y[:, None] - ky[None, :]) ** 2, axis=1)
+        keep = self._hint
+        for k in range(n):
+            self._hint = int(near[k])
+            out_s[k], out_l[k] = self.to_sl(float(x[k]), float(y[k]))
+        self._hint = keep
+        return out_s, out_l
+
+    def heading(self, s: float) -> float:
+        q = min(max(s / POLYLINE_DS, 0.0), float(len(self._theta) - 1))
+        i = min(int(q), len(self._theta) - 2)
+        w = q - i
+        return float(self._theta[i] + w * (self._theta[i + 1] - self._theta[i]))
+
+    def curvature(self, s: float) -> float:
+        if s < 0.0 or s > self.length:
+            return 0.0
+        return float(np.interp(s, self.s, self._kappa))
+
+    def curvatures(self, s: FloatArray) -> FloatArray:
+        out = np.interp(s, self.s, self._kappa)
+        return np.asarray(np.where((s < 0.0) | (s > self.length), 0.0, out), dtype=np.float64)
+
 
 @dataclass(frozen=True)
 class Road:
@@ -70,7 +248,11 @@ class Road:
     n_lanes: int = 2
     lane_width: float = 3.75
     length: float = 3000.0
-    reference: StraightLine = StraightLine()
+    reference: ReferenceLine = field(default_factory=StraightLine)
+    #: Speed limits along the road: ``limit_s[i]`` is where ``limit_v[i]`` [m/s] starts (empty: the
+    #: scenario's one limit everywhere).
+    limit_s: tuple[float, ...] = ()
+    limit_v: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if self.n_lanes < 1:
@@ -79,6 +261,15 @@ class Road:
             raise ScenarioError(f"road.lane_width must be in [2.5, 6.0] m. Got {self.lane_width} instead.")
         if self.length <= 0:
             raise ScenarioError(f"road.length must be > 0 m. Got {self.length} instead.")
+        if len(self.limit_s) != len(self.limit_v) or any(v <= 0 for v in self.limit_v):
+            raise ScenarioError("road speed limits need one station per limit and limits > 0 m/s.")
+
+    def speed_limits(self, s: FloatArray, default: float) -> FloatArray:
+        """The speed limit [m/s] at each station ``s`` (``default`` without per-road limits)."""
+        if not self.limit_s:
+            return np.full(len(s), default)
+        idx = np.searchsorted(np.asarray(self.limit_s), s, side="right") - 1
+        return np.asarray(np.asarray(self.limit_v)[np.clip(idx, 0, len(self.limit_v) - 1)], dtype=np.float64)
 
     def lane_center(self, lane: int) -> float:
         """Offset of lane ``lane``'s centre [m]."""

@@ -18,7 +18,7 @@ from lcpersona.sim.decider import LaneChangeDecider
 from lcpersona.sim.planner import Plan, Planner, PlanStart, curvature, heading
 from lcpersona.sim.scenario import DEFAULT_SCENARIO, Scenario
 from lcpersona.sim.single_track import BMW_320I, BMW_320I_VEHICLE, ChassisParams, DynamicSingleTrack, DynamicState
-from lcpersona.sim.traffic import ConstantSpeedVehicle, LaneChangingVehicle, TrafficVehicle, VehicleSnapshot
+from lcpersona.sim.traffic import EgoPose, ScenarioTraffic, TrafficModel
 from lcpersona.sim.vehicle import BicycleState, KinematicBicycle
 from lcpersona.validation import check_range
 from lcpersona.vehicle import DEFAULT_VEHICLE, VehicleParams
@@ -136,8 +136,18 @@ class SimResult:
         return {t.name: (t.length, t.width) for t in self.scenario.traffic}
 
 
-def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config: SimConfig | None = None) -> SimResult:
-    """Run ``scenario`` with the style ``params`` and record every signal."""
+def simulate(
+    params: StyleParams,
+    scenario: Scenario = DEFAULT_SCENARIO,
+    config: SimConfig | None = None,
+    *,
+    traffic: TrafficModel | None = None,
+) -> SimResult:
+    """Run ``scenario`` with the style ``params`` and record every signal.
+
+    ``traffic`` replaces the scenario's own vehicles (e.g. SUMO's, :mod:`lcpersona.sim.sumo_bridge`).
+    The run ends at ``scenario.duration``, when the ego is done (``config.stop_when_done``), or when
+    the planner's horizon reaches the end of the road."""
     cfg = config or SimConfig()
     t_wall = time.perf_counter()
     veh = cfg.vehicle_params
@@ -150,22 +160,8 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
         )
     plan_every = round(cfg.plan_period / cfg.control_dt)  # >= 1: SimConfig checks it
 
-    traffic: list[TrafficVehicle] = [
-        ConstantSpeedVehicle(t.name, s=t.s, l=road.lane_center(t.lane), v=t.speed, length=t.length, width=t.width)
-        if t.change_lane is None
-        else LaneChangingVehicle(
-            t.name,
-            s=t.s,
-            l=road.lane_center(t.lane),
-            v=t.speed,
-            target_l=road.lane_center(t.change_lane),
-            change_at=t.change_at,
-            duration=t.change_duration,
-            length=t.length,
-            width=t.width,
-        )
-        for t in scenario.traffic
-    ]
+    if traffic is None:
+        traffic = ScenarioTraffic(road, scenario.traffic)
     ego_l0 = road.lane_center(scenario.ego.lane)
     x0, y0 = road.reference.to_xy(scenario.ego.s, ego_l0)
     yaw0 = road.reference.heading(scenario.ego.s)
@@ -189,23 +185,19 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
     names = ["t", "x", "y", "s", "l", "heading", "v", "a_x", "a_y", "delta", "delta_sw", "r", "beta", "l_ref",
              "v_ref", "lane", "target_lane"]  # fmt: skip
     rec = np.zeros((steps + 1, len(names)))
-    other_xy = np.zeros((steps + 1, 2 * len(traffic)))
+    other_xy = np.zeros((steps + 1, 2 * len(traffic.names)))
     plan: Plan | None = None
     lane = target = scenario.ego.lane
     settled_since: float | None = None
     last = steps
 
-    class _View:
-        def snapshots(self) -> list[VehicleSnapshot]:
-            return [v.snapshot() for v in traffic]
-
-    view = _View()
+    road_end = road.length - planner.path_length  # beyond it the planner would plan off the road
+    s, l = road.reference.to_sl(state.x, state.y)
     for k in range(steps + 1):
         t = k * cfg.control_dt
-        s, l = road.reference.to_sl(state.x, state.y)
         psi = state.yaw - road.reference.heading(s)
         if k % plan_every == 0:
-            others = view.snapshots()
+            others = traffic.snapshots()
             decision = decider.update(t, s + center_offset, l, state.v, others)
             target = decision.target_lane
             lane = decider.lane if decider.lane is not None else lane
@@ -218,6 +210,8 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
                 passed = all(o.s + o.length / 2 < s - cfg.done_gap for o in others)
                 if passed and settled_since is not None and t - settled_since >= cfg.done_hold:
                     last = k
+            if s >= road_end:
+                last = k
         assert plan is not None  # the first cycle (k = 0) always plans
         s_ref, v_ref, a_ref = plan.at_time(t)
         l_ref, dl_ref, ddl_ref = plan.at_station(s)
@@ -233,22 +227,21 @@ def simulate(params: StyleParams, scenario: Scenario = DEFAULT_SCENARIO, config:
             beta = math.atan(0.5 * math.tan(state.delta))  # the CoG's (mid-wheel-base) kinematic sideslip
         rec[k] = (t, state.x, state.y, s, l, state.yaw, state.v, state.a, state.lateral_acceleration(veh.wheel_base),
                   state.delta, state.delta * veh.steer_ratio, r, beta, l_ref, v_ref, lane, target)  # fmt: skip
-        for j, v in enumerate(traffic):
-            snap = v.snapshot()
-            other_xy[k, 2 * j : 2 * j + 2] = road.reference.to_xy(snap.s, snap.l)
+        if traffic.names:
+            other_xy[k] = np.ravel(traffic.positions())
         if k == last:
             break
         state = model.step(state, accel, delta, cfg.control_dt)  # type: ignore[arg-type]
-        for v in traffic:
-            v.step(cfg.control_dt, view)
+        s, l = road.reference.to_sl(state.x, state.y)
+        traffic.step(cfg.control_dt, EgoPose(t + cfg.control_dt, state.x, state.y, state.yaw, state.v, state.a, s, l))
 
     rec, other_xy = rec[: last + 1], other_xy[: last + 1]
     trace = pd.DataFrame(rec, columns=names)
     trace["lane"] = trace["lane"].astype(int)
     trace["target_lane"] = trace["target_lane"].astype(int)
-    for j, v in enumerate(traffic):
-        trace[f"X_{v.name}"] = other_xy[:, 2 * j]
-        trace[f"Y_{v.name}"] = other_xy[:, 2 * j + 1]
+    for j, name in enumerate(traffic.names):
+        trace[f"X_{name}"] = other_xy[:, 2 * j]
+        trace[f"Y_{name}"] = other_xy[:, 2 * j + 1]
     return SimResult(
         trace=trace,
         scenario=scenario,

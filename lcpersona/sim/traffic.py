@@ -7,10 +7,24 @@ the :class:`TrafficView` to find its leader); :class:`ConstantSpeedVehicle` keep
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-__all__ = ["ConstantSpeedVehicle", "LaneChangingVehicle", "TrafficVehicle", "TrafficView", "VehicleSnapshot"]
+if TYPE_CHECKING:
+    from lcpersona.sim.road import Road
+    from lcpersona.sim.scenario import TrafficSpec
+
+__all__ = [
+    "ConstantSpeedVehicle",
+    "EgoPose",
+    "LaneChangingVehicle",
+    "ScenarioTraffic",
+    "TrafficModel",
+    "TrafficVehicle",
+    "TrafficView",
+    "VehicleSnapshot",
+]
 
 
 @dataclass(frozen=True)
@@ -101,3 +115,78 @@ class LaneChangingVehicle(ConstantSpeedVehicle):
         if 0.0 < u < 1.0:
             dl = (self.target_l - self.l0) * 0.5 * math.pi * math.sin(math.pi * u) / self.duration
         return VehicleSnapshot(self.name, self.s, self.l, self.v, self.length, self.width, dl)
+
+
+@dataclass(frozen=True)
+class EgoPose:
+    """The ego as the traffic sees it after a control step: time t [s], rear-axle position (x, y)
+    [m], heading yaw [rad], speed v [m/s], acceleration a [m/s^2], Frenet (s, l) of the rear axle."""
+
+    t: float
+    x: float
+    y: float
+    yaw: float
+    v: float
+    a: float
+    s: float
+    l: float
+
+
+class TrafficModel(Protocol):
+    """Everything around the ego, as the closed loop drives it.
+
+    ``names`` are the vehicles recorded in the trace (their world positions, from
+    :meth:`positions`, in that order); a traffic model with a changing population (SUMO) records
+    none and keeps its own log."""
+
+    names: tuple[str, ...]
+
+    def snapshots(self) -> list[VehicleSnapshot]:
+        """The vehicles the ego perceives now, in the road's Frenet frame."""
+        ...
+
+    def step(self, dt: float, ego: EgoPose) -> None:
+        """Advance by one control step ``dt`` [s]; ``ego`` is where the ego is after it."""
+        ...
+
+    def positions(self) -> list[tuple[float, float]]:
+        """World centre (x, y) [m] of each of ``names``."""
+        ...
+
+
+class ScenarioTraffic:
+    """A scenario file's vehicles: constant speed, or a scripted lane change."""
+
+    def __init__(self, road: Road, specs: Sequence[TrafficSpec]) -> None:
+        self.road = road
+        self.vehicles: list[TrafficVehicle] = [
+            ConstantSpeedVehicle(t.name, s=t.s, l=road.lane_center(t.lane), v=t.speed, length=t.length, width=t.width)
+            if t.change_lane is None
+            else LaneChangingVehicle(
+                t.name,
+                s=t.s,
+                l=road.lane_center(t.lane),
+                v=t.speed,
+                target_l=road.lane_center(t.change_lane),
+                change_at=t.change_at,
+                duration=t.change_duration,
+                length=t.length,
+                width=t.width,
+            )
+            for t in specs
+        ]
+        self.names = tuple(v.name for v in self.vehicles)
+
+    def snapshots(self) -> list[VehicleSnapshot]:
+        return [v.snapshot() for v in self.vehicles]
+
+    def step(self, dt: float, ego: EgoPose) -> None:
+        for v in self.vehicles:
+            v.step(dt, self)
+
+    def positions(self) -> list[tuple[float, float]]:
+        out = []
+        for v in self.vehicles:
+            snap = v.snapshot()
+            out.append(self.road.reference.to_xy(snap.s, snap.l))
+        return out

@@ -1,0 +1,155 @@
+"""One drive: a style preset from the start of a route to its end, in SUMO traffic.
+
+lcpersona's decider, planner, controller and vehicle model drive the ego
+(:func:`lcpersona.sim.simulation.simulate`); SUMO drives everything else
+(:class:`lcpersona.sim.sumo_bridge.SumoTraffic`). Every lane change of the drive is an event with
+the KPIs of :mod:`lcpersona.sim.kpi` and three safety figures over its window:
+
+- ``min_ttc``: the smallest time to collision to the vehicle ahead (footprints overlapping
+  laterally; inf when never closing) [s];
+- ``min_thw``: the smallest time headway to it [s];
+- ``follower_decel``: the largest deceleration of the vehicle right behind the ego, from the
+  event's start to ``FOLLOWER_WINDOW`` seconds after its end: what the change forced on the car
+  it cut in front of [m/s^2, >= 0; 0 with no follower].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lcpersona.errors import SimulationError
+from lcpersona.params import StyleParams
+from lcpersona.sim.kpi import lane_change_events
+from lcpersona.sim.scenario import EgoSpec, Scenario
+from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
+from lcpersona.sim.sumo_bridge import SumoTraffic, TrafficDemand
+from lcpersona.sim.sumo_net import Route, default_network, load_route
+from lcpersona.validation import check_range
+
+__all__ = ["FOLLOWER_WINDOW", "DriveConfig", "DriveResult", "drive"]
+
+FOLLOWER_WINDOW = 3.0  # [s] after a change's end in which the follower's braking counts
+PATH_EVERY = 1.0  # [s] spacing of the ego path kept for the route map
+
+
+@dataclass(frozen=True, kw_only=True)
+class DriveConfig:
+    """What every drive of an evaluation shares.
+
+    Attributes:
+        net: SUMO network (None: the shipped default motorway).
+        start_edge, end_edge: the route (both None: the network's longest path).
+        demand: the background traffic.
+        model: the ego's vehicle model (dynamic single track by default: the paper drove a full
+            vehicle model in CarMaker).
+        start_speed: the ego's speed when it starts [m/s].
+        max_duration: a drive that has not reached the end after this long stops there [s].
+    """
+
+    net: Path | None = None
+    start_edge: str | None = None
+    end_edge: str | None = None
+    demand: TrafficDemand = field(default_factory=TrafficDemand)
+    model: VehicleModel = VehicleModel.DYNAMIC
+    start_speed: float = 30.0
+    max_duration: float = 1800.0
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (("start_speed", 0.0, 60.0), ("max_duration", 10.0, 36000.0)):
+            check_range("DriveConfig", name, getattr(self, name), low=lo, high=hi, low_open=False, high_open=False,
+                        error=SimulationError)  # fmt: skip
+
+    def route(self) -> Route:
+        return load_route(self.net or default_network(), self.start_edge, self.end_edge)
+
+
+@dataclass(frozen=True, eq=False)
+class DriveResult:
+    """The events (one dict each) and the run summary of one drive, and the ego's path (x, y every
+    PATH_EVERY seconds) for maps."""
+
+    events: list[dict[str, Any]]
+    run: dict[str, Any]
+    path: np.ndarray
+
+
+def _window_min(t: np.ndarray, q: np.ndarray, t0: float, t1: float) -> float:
+    sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+    vals = q[sel]
+    vals = vals[~np.isnan(vals)]
+    return float(vals.min()) if vals.size else math.inf
+
+
+def drive(
+    params: StyleParams, seed: int, config: DriveConfig | None = None, *, route: Route | None = None
+) -> DriveResult:
+    """Drive ``params`` once from the route's start to its end in traffic seeded by ``seed``."""
+    cfg = config or DriveConfig()
+    route = route or cfg.route()
+    sim_cfg = SimConfig(model=cfg.model, stop_when_done=False)
+    veh = sim_cfg.vehicle_params
+    with SumoTraffic(route, veh, demand=cfg.demand, seed=seed) as traffic:
+        s0 = traffic.start(speed=cfg.start_speed)
+        scenario = Scenario(
+            name=f"{route.net_path.name}:{route.edges[0]}->{route.edges[-1]}", road=route.road,
+            speed_limit=route.speed_limit, duration=cfg.max_duration,
+            ego=EgoSpec(lane=0, s=s0, speed=cfg.start_speed, cruise=route.speed_limit), traffic=(),
+            source=str(route.net_path),
+        )  # fmt: skip
+        result = simulate(params, scenario, sim_cfg, traffic=traffic)
+    tr = result.trace
+    log = traffic.log.arrays()
+    t_log = log["t"]
+    follower = np.nan_to_num(log["follower_accel"], nan=0.0)
+    events, incomplete = lane_change_events(result)
+    t = tr["t"].to_numpy()
+    rows: list[dict[str, Any]] = []
+    for k, e in enumerate(events):
+        i0 = int(np.searchsorted(t, e.t_start))
+        row: dict[str, Any] = {"event": k, **e.as_dict()}
+        row["s_start"] = float(tr["s"].iloc[i0])
+        row["x"], row["y"] = float(tr["x"].iloc[i0]), float(tr["y"].iloc[i0])
+        row["min_ttc"] = _window_min(t_log, log["ttc"], e.t_start, e.t_end)
+        row["min_thw"] = _window_min(t_log, log["thw"], e.t_start, e.t_end)
+        row["follower_decel"] = max(0.0, -_window_min(t_log, follower, e.t_start, e.t_end + FOLLOWER_WINDOW))
+        rows.append(row)
+    s = tr["s"].to_numpy()
+    travel = float(t[-1] - t[0])
+    distance = float(s[-1] - s[0])
+    reached = bool(s[-1] >= route.road.length - result_horizon(result))
+    step = max(round(PATH_EVERY / sim_cfg.control_dt), 1)
+    run = {
+        "n_lane_changes": len(events),
+        "incomplete": incomplete,
+        "collisions": len(traffic.collisions),
+        "collision_with": ",".join(v for _, v in traffic.collisions),
+        "sumo_collisions": traffic.sumo_collisions,
+        "traffic_collisions": traffic.traffic_collisions,
+        "travel_time": travel,
+        "distance": distance,
+        "mean_speed": distance / travel if travel > 0 else math.nan,
+        "reached_end": reached,
+        "min_ttc": float(np.min(log["ttc"])) if t_log.size else math.inf,
+        "min_thw": float(np.min(log["thw"])) if t_log.size else math.inf,
+        "max_follower_decel": max(0.0, -float(follower.min())) if t_log.size else 0.0,
+        "max_abs_ay": float(np.max(np.abs(tr["a_y"].to_numpy()))),
+        "plan_failures": result.plan_failures,
+        "plan_cycles": result.plan_cycles,
+        "aborts": result.aborts,
+        "max_vehicles_seen": traffic.max_vehicles,
+        "start_s": s0,
+        "wall_time": result.wall_time,
+    }
+    return DriveResult(rows, run, tr[["x", "y"]].to_numpy()[::step])
+
+
+def result_horizon(result: Any) -> float:
+    """How far before the road's end a drive stops: the planner's path horizon [m] (+1 m slack)."""
+    from lcpersona.planning.path import path_horizon
+
+    return float(path_horizon(result.scenario.ego.cruise)) + 1.0

@@ -1,0 +1,451 @@
+"""Roads from SUMO networks: build a motorway with ``netconvert`` from lcpersona's own description,
+and read any SUMO ``.net.xml`` route into lcpersona's road model.
+
+**The road a route gives.** A route is a chain of edges (``--net`` with a start and an end edge,
+or the longest path of the network). Its *through lanes* are the lanes every edge of the route
+has: the leftmost ``n`` lanes of each edge, where ``n`` is the smallest lane count along the route
+(motorway lanes are added and dropped on the right: acceleration lanes, deceleration lanes). The
+road's reference line is the centre of the rightmost through lane, edge after edge, joined through
+the junctions' internal lanes (:class:`~lcpersona.sim.road.PolylineLine`); lane ``k`` is ``k`` lane
+widths to its left. Lanes to the right of the through lanes (the extra lane of a junction) are not
+the ego's to drive (the road edge is the through lanes' right border), but the vehicles on them are
+seen, so a merging car is a cut-in from the right. Speed limits come per edge (the lowest of its
+through lanes).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import xml.sax
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from lcpersona.errors import NetworkError
+from lcpersona.files import atomic_write_bytes, read_text
+from lcpersona.sim.road import PolylineLine, Road
+
+__all__ = [
+    "DEFAULT_DESCRIPTION",
+    "MotorwayDescription",
+    "RampSpec",
+    "Route",
+    "build_network",
+    "default_network",
+    "load_description",
+    "load_route",
+    "netconvert_binary",
+]
+
+FloatArray = npt.NDArray[np.float64]
+KMH = 1 / 3.6
+SHAPE_STEP = 10.0  # [m] spacing of the points of a built edge's shape (chord error < 2 cm at R >= 800 m)
+RAMP_SWING = 60.0  # [m] how far from the carriageway a ramp starts / ends
+VCLASS = "passenger"
+DEFAULT_DESCRIPTION = "motorway.yaml"
+DEFAULT_NETWORK = "motorway.net.xml"
+
+
+@dataclass(frozen=True)
+class RampSpec:
+    """A ramp on the right: ``kind`` "entry" (on-ramp) or "exit" (off-ramp); the extra lane runs from ``at`` for
+    ``lane_length`` metres (along the carriageway's left edge); the ramp road is ``length`` long."""
+
+    kind: str
+    at: float
+    lane_length: float
+    length: float
+    speed: float  # [m/s]
+
+
+@dataclass(frozen=True)
+class MotorwayDescription:
+    """A one-direction motorway: ``lanes`` through lanes of ``lane_width`` at ``speed`` [m/s], an
+    alignment of (length [m], curvature [1/m]) pieces for the carriageway's left edge, and ramps."""
+
+    name: str
+    lanes: int
+    lane_width: float
+    speed: float
+    alignment: tuple[tuple[float, float], ...]
+    ramps: tuple[RampSpec, ...]
+
+    @property
+    def length(self) -> float:
+        return float(sum(p[0] for p in self.alignment))
+
+
+def _num(data: dict[str, Any], key: str, where: str, source: str, lo: float, hi: float) -> float:
+    if key not in data:
+        raise NetworkError(f"{source}: missing field '{where}{key}'.")
+    v = data[key]
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not lo <= v <= hi:
+        raise NetworkError(f"{source}: '{where}{key}' must be a number in [{lo:g}, {hi:g}]. Got {v!r} instead.")
+    return float(v)
+
+
+def _mapping(data: Any, allowed: set[str], where: str, source: str) -> dict[str, Any]:
+    if not isinstance(data, dict):
+        raise NetworkError(f"{source}: '{where or 'the file'}' must be a mapping. Got {type(data).__name__} instead.")
+    extra = sorted(set(data) - allowed)
+    if extra:
+        raise NetworkError(f"{source}: unknown field '{where}{extra[0]}'; allowed: {', '.join(sorted(allowed))}.")
+    return data
+
+
+def parse_description(data: Any, source: str = "<memory>") -> MotorwayDescription:
+    """A :class:`MotorwayDescription` from parsed YAML (every field checked, one-line errors)."""
+    top = _mapping(data, {"name", "lanes", "lane_width", "speed_kmh", "alignment", "ramps"}, "", source)
+    lanes = _num(top, "lanes", "", source, 1, 8)
+    if lanes != int(lanes):
+        raise NetworkError(f"{source}: 'lanes' must be an integer in [1, 8]. Got {top['lanes']!r} instead.")
+    width = _num(top, "lane_width", "", source, 2.5, 6.0)
+    speed = _num(top, "speed_kmh", "", source, 10.0, 300.0) * KMH
+    pieces_raw = top.get("alignment")
+    if not isinstance(pieces_raw, list) or not pieces_raw:
+        raise NetworkError(f"{source}: 'alignment' must be a non-empty list of straight / arc pieces.")
+    pieces: list[tuple[float, float]] = []
+    for i, raw in enumerate(pieces_raw):
+        piece = _mapping(raw, {"straight", "arc"}, f"alignment[{i}].", source)
+        if len(piece) != 1:
+            raise NetworkError(f"{source}: 'alignment[{i}]' must be one of {{straight: m}} or {{arc: {{...}}}}.")
+        if "straight" in piece:
+            pieces.append((_num(piece, "straight", f"alignment[{i}].", source, 1.0, 1e5), 0.0))
+        else:
+            arc = _mapping(piece["arc"], {"radius", "angle"}, f"alignment[{i}].arc.", source)
+            radius = _num(arc, "radius", f"alignment[{i}].arc.", source, 50.0, 1e5)
+            angle = _num(arc, "angle", f"alignment[{i}].arc.", source, -180.0, 180.0)
+            if angle == 0:
+                raise NetworkError(f"{source}: 'alignment[{i}].arc.angle' must not be 0.")
+            pieces.append((radius * math.radians(abs(angle)), math.copysign(1.0 / radius, angle)))
+    total = sum(p[0] for p in pieces)
+    ramps: list[RampSpec] = []
+    for i, raw in enumerate(top.get("ramps") or []):
+        r = _mapping(raw, {"kind", "at", "lane_length", "length", "speed_kmh"}, f"ramps[{i}].", source)
+        kind = r.get("kind")
+        if kind not in ("entry", "exit"):
+            raise NetworkError(f"{source}: 'ramps[{i}].kind' must be 'entry' or 'exit'. Got {kind!r} instead.")
+        spec = RampSpec(
+            kind=kind, at=_num(r, "at", f"ramps[{i}].", source, 1.0, total),
+            lane_length=_num(r, "lane_length", f"ramps[{i}].", source, 50.0, 2000.0),
+            length=_num(r, "length", f"ramps[{i}].", source, 100.0, 5000.0),
+            speed=_num(r, "speed_kmh", f"ramps[{i}].", source, 10.0, 300.0) * KMH,
+        )  # fmt: skip
+        if spec.at + spec.lane_length > total - 50.0 or (kind == "entry" and spec.at < spec.length * 0.5):
+            raise NetworkError(f"{source}: 'ramps[{i}]' does not fit on the {total:g} m alignment.")
+        ramps.append(spec)
+    ramps.sort(key=lambda r: r.at)
+    for a, b in itertools.pairwise(ramps):
+        if b.at < a.at + a.lane_length + 50.0:
+            raise NetworkError(f"{source}: the ramps at {a.at:g} m and {b.at:g} m overlap (keep 50 m between them).")
+    name = top.get("name", Path(source).stem)
+    return MotorwayDescription(str(name), int(lanes), width, speed, tuple(pieces), tuple(ramps))
+
+
+def load_description(path: str | Path) -> MotorwayDescription:
+    """Read a motorway description (YAML)."""
+    from lcpersona.sim.scenario import load_yaml
+
+    text = read_text(path, what="the motorway description", error=NetworkError)
+    try:
+        data = load_yaml(text)
+    except Exception as exc:  # yaml's errors have no common base worth naming
+        raise NetworkError(f"{path}: not valid YAML ({str(exc).splitlines()[0]}).") from None
+    return parse_description(data, str(path))
+
+
+# ---------------------------------------------------------------------------------------- building
+def netconvert_binary() -> str:
+    """The ``netconvert`` of the SUMO installed with lcpersona (the interpreter's bin/ first)."""
+    local = Path(sys.executable).parent / "netconvert"
+    if local.exists():
+        return str(local)
+    found = shutil.which("netconvert")
+    if found is None:
+        raise NetworkError("netconvert was not found: install SUMO with lcpersona (pip install eclipse-sumo).")
+    return found
+
+
+def _pts(points: list[tuple[float, float]]) -> str:
+    return " ".join(f"{x:.3f},{y:.3f}" for x, y in points)
+
+
+def _plain_xml(desc: MotorwayDescription) -> tuple[str, str, str]:
+    """(nodes, edges, connections) plain-XML files of the description."""
+    left = PolylineLine.from_arcs(desc.alignment, step=2.0)
+    n, w = desc.lanes, desc.lane_width
+    total = left.length
+    # main-line cut points: where an extra lane starts and ends
+    cuts = [(0.0, "start")]
+    for i, r in enumerate(desc.ramps):
+        cuts += [(r.at, f"{r.kind}{i}a"), (r.at + r.lane_length, f"{r.kind}{i}b")]
+    cuts.append((total, "end"))
+    nodes = [
+        f'  <node id="{name}" x="{left.to_xy(s, 0.0)[0]:.3f}" y="{left.to_xy(s, 0.0)[1]:.3f}"/>' for s, name in cuts
+    ]
+    edges: list[str] = []
+    cons: list[str] = []
+
+    def shape(s0: float, s1: float, offset: Any = None) -> list[tuple[float, float]]:
+        k = max(math.ceil((s1 - s0) / SHAPE_STEP), 1)
+        ss = np.linspace(s0, s1, k + 1)
+        return [left.to_xy(float(s), 0.0 if offset is None else float(offset(s))) for s in ss]
+
+    border = w * n  # the through lanes' right border: a ramp's left border meets it
+    extra = {f"{r.kind}{i}": r for i, r in enumerate(desc.ramps)}
+    main_ids: list[tuple[str, int]] = []
+    for j in range(len(cuts) - 1):
+        (s0, a), (s1, b) = cuts[j], cuts[j + 1]
+        key = a[:-1] if a.endswith("a") and a[:-1] in extra else None
+        lanes = n + 1 if key else n
+        eid = f"main{j}"
+        main_ids.append((eid, lanes))
+        edges.append(
+            f'  <edge id="{eid}" from="{a}" to="{b}" numLanes="{lanes}" speed="{desc.speed:.3f}" width="{w:g}" '
+            f'priority="10" shape="{_pts(shape(s0, s1))}"/>'
+        )
+    for i, r in enumerate(desc.ramps):
+        rid = f"{r.kind}ramp{i}"
+        if r.kind == "entry":
+            s_end = r.at
+            s_beg = max(s_end - r.length, 0.0)
+            pts = shape(
+                s_beg,
+                s_end,
+                lambda s, s_beg=s_beg, s_end=s_end: -border - RAMP_SWING * ((s_end - s) / (s_end - s_beg)) ** 2,
+            )
+            nodes.append(f'  <node id="{rid}_from" x="{pts[0][0]:.3f}" y="{pts[0][1]:.3f}"/>')
+            edges.append(
+                f'  <edge id="{rid}" from="{rid}_from" to="{r.kind}{i}a" numLanes="1" speed="{r.speed:.3f}" '
+                f'width="{w:g}" priority="5" shape="{_pts(pts)}"/>'
+            )
+        else:
+            s_beg = r.at + r.lane_length
+            s_end = min(s_beg + r.length, total)
+            pts = shape(
+                s_beg,
+                s_end,
+                lambda s, s_beg=s_beg, s_end=s_end: -border - RAMP_SWING * ((s - s_beg) / (s_end - s_beg)) ** 2,
+            )
+            nodes.append(f'  <node id="{rid}_to" x="{pts[-1][0]:.3f}" y="{pts[-1][1]:.3f}"/>')
+            edges.append(
+                f'  <edge id="{rid}" from="{r.kind}{i}b" to="{rid}_to" numLanes="1" speed="{r.speed:.3f}" '
+                f'width="{w:g}" priority="5" shape="{_pts(pts)}"/>'
+            )
+    # lane-to-lane connections: through lanes keep their place counted from the left
+    for j in range(len(main_ids) - 1):
+        (e0, n0), (e1, n1) = main_ids[j], main_ids[j + 1]
+        for k in range(n):
+            cons.append(f'  <connection from="{e0}" to="{e1}" fromLane="{n0 - n + k}" toLane="{n1 - n + k}"/>')
+        if n1 > n0 and cuts[j + 1][1].startswith("exit"):  # a deceleration lane opens from the right lane
+            cons.append(f'  <connection from="{e0}" to="{e1}" fromLane="0" toLane="0"/>')
+    for i, r in enumerate(desc.ramps):
+        rid = f"{r.kind}ramp{i}"
+        j = next(k for k, (s, name) in enumerate(cuts) if name == f"{r.kind}{i}a")
+        if r.kind == "entry":
+            cons.append(f'  <connection from="{rid}" to="{main_ids[j][0]}" fromLane="0" toLane="0"/>')
+        else:
+            cons.append(f'  <connection from="{main_ids[j][0]}" to="{rid}" fromLane="0" toLane="0"/>')
+    head = '<?xml version="1.0" encoding="UTF-8"?>\n'
+    return (
+        head + "<nodes>\n" + "\n".join(nodes) + "\n</nodes>\n",
+        head + "<edges>\n" + "\n".join(edges) + "\n</edges>\n",
+        head + "<connections>\n" + "\n".join(cons) + "\n</connections>\n",
+    )
+
+
+def build_network(desc: MotorwayDescription | str | Path, out: str | Path) -> Path:
+    """Build the SUMO network of a motorway description with netconvert; written atomically."""
+    if not isinstance(desc, MotorwayDescription):
+        desc = load_description(desc)
+    out = Path(out)
+    nod, edg, con = _plain_xml(desc)
+    with tempfile.TemporaryDirectory(prefix="lcpersona-net-") as tmp:
+        d = Path(tmp)
+        (d / "m.nod.xml").write_text(nod, encoding="utf-8")
+        (d / "m.edg.xml").write_text(edg, encoding="utf-8")
+        (d / "m.con.xml").write_text(con, encoding="utf-8")
+        cmd = [
+            netconvert_binary(), "--node-files", str(d / "m.nod.xml"), "--edge-files", str(d / "m.edg.xml"),
+            "--connection-files", str(d / "m.con.xml"), "--output-file", str(d / "m.net.xml"),
+            "--offset.disable-normalization", "true", "--no-turnarounds", "true", "--no-warnings", "true",
+            "--output.street-names", "false",
+        ]  # fmt: skip
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env={**os.environ, "LC_ALL": "C"})
+        if proc.returncode != 0:
+            last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
+            raise NetworkError(f"netconvert failed on the description '{desc.name}': {last}")
+        atomic_write_bytes(out, (d / "m.net.xml").read_bytes())
+    return out
+
+
+def default_network() -> Path:
+    """The shipped default motorway network (built from ``motorway.yaml``)."""
+    return Path(str(resources.files("lcpersona") / "data" / "roads" / DEFAULT_NETWORK))
+
+
+# ----------------------------------------------------------------------------------------- reading
+@dataclass(frozen=True, eq=False)
+class Route:
+    """A route through a SUMO network and the road it gives the ego.
+
+    Attributes:
+        net_path: the network file.
+        edges: the route's edge ids, in driving order.
+        road: the through lanes as a :class:`Road` (curved reference line, lanes, speed limits).
+        edge_starts: station of each route edge's start on the road [m].
+        n_lanes: lane count of each route edge (through lanes plus extra ones on the right).
+        on_ramps: (ramp edge, route edge it joins) for every edge outside the route that feeds it.
+        off_ramps: (route edge, ramp edge) for every edge outside the route that leaves it.
+        lane_shapes: every non-internal lane of the network as an (N, 2) polyline, for maps.
+        speed_limit: the highest limit along the route [m/s].
+    """
+
+    net_path: Path
+    edges: tuple[str, ...]
+    road: Road
+    edge_starts: tuple[float, ...]
+    n_lanes: tuple[int, ...]
+    on_ramps: tuple[tuple[str, str], ...]
+    off_ramps: tuple[tuple[str, str], ...]
+    lane_shapes: tuple[FloatArray, ...]
+    speed_limit: float
+
+    @property
+    def length(self) -> float:
+        return self.road.length
+
+
+def _read_net(path: Path) -> Any:
+    import sumolib  # imported here: SUMO's Python tools are only needed for networks
+
+    read_text(path, what="the SUMO network", error=NetworkError)  # missing / binary / empty: one line
+    try:
+        return sumolib.net.readNet(str(path), withInternal=True)
+    except (xml.sax.SAXException, ValueError, KeyError, AttributeError, TypeError, IndexError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise NetworkError(f"{path}: not a SUMO network ({msg}).") from None
+
+
+def _drivable(edge: Any) -> bool:
+    return not edge.isSpecial() and any(lane.allows(VCLASS) for lane in edge.getLanes())
+
+
+def _longest_path(net: Any) -> list[Any]:
+    """The longest simple path of drivable edges (by length; a DAG search with a visited guard)."""
+    edges = [e for e in net.getEdges(withInternal=False) if _drivable(e)]
+    if not edges:
+        raise NetworkError("the network has no edge a passenger car may drive.")
+    memo: dict[str, tuple[float, list[Any]]] = {}
+
+    def best(e: Any, stack: frozenset[str]) -> tuple[float, list[Any]]:
+        if e.getID() in memo:
+            return memo[e.getID()]
+        tail: tuple[float, list[Any]] = (0.0, [])
+        for nxt in e.getOutgoing():
+            if nxt.getID() in stack or not _drivable(nxt):
+                continue
+            cand = best(nxt, stack | {e.getID()})
+            if cand[0] > tail[0]:
+                tail = cand
+        out = (e.getLength() + tail[0], [e, *tail[1]])
+        memo[e.getID()] = out
+        return out
+
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(limit, 10 * len(edges) + 100))
+    try:
+        return max((best(e, frozenset()) for e in edges), key=lambda c: c[0])[1]
+    finally:
+        sys.setrecursionlimit(limit)
+
+
+def _edge(net: Any, eid: str, path: Path) -> Any:
+    if not net.hasEdge(eid) or net.getEdge(eid).isSpecial():
+        ids = sorted(e.getID() for e in net.getEdges(withInternal=False))
+        shown = ", ".join(ids[:8]) + (f", ... ({len(ids)} edges)" if len(ids) > 8 else "")
+        raise NetworkError(f"edge '{eid}' does not exist in {path}; its edges: {shown}.")
+    return net.getEdge(eid)
+
+
+def load_route(net_path: str | Path, start: str | None = None, end: str | None = None) -> Route:
+    """The route from edge ``start`` to edge ``end`` of a SUMO network (both None: the longest
+    path), with the road of its through lanes."""
+    path = Path(net_path)
+    net = _read_net(path)
+    if (start is None) != (end is None):
+        raise NetworkError("give both a start edge and an end edge, or neither (the longest path).")
+    if start is None:
+        chain = _longest_path(net)
+    else:
+        a, b = _edge(net, start, path), _edge(net, str(end), path)
+        found, _cost = net.getShortestPath(a, b, vClass=VCLASS)
+        if not found:
+            raise NetworkError(f"no route for a passenger car from edge '{start}' to edge '{end}' in {path}.")
+        chain = list(found)
+    n_through = min(sum(1 for ln in e.getLanes() if ln.allows(VCLASS)) for e in chain)
+    if n_through < 1:
+        raise NetworkError(f"the route {chain[0].getID()} -> {chain[-1].getID()} has an edge with no car lane.")
+    pts: list[tuple[float, float]] = []
+    widths: list[float] = []
+    starts_xy: list[tuple[float, float]] = []
+    limits: list[float] = []
+    for i, e in enumerate(chain):
+        lanes = e.getLanes()
+        right = lanes[len(lanes) - n_through]
+        shape = right.getShape()
+        starts_xy.append(shape[0])
+        pts.extend(shape)
+        widths.extend(lanes[k].getWidth() for k in range(len(lanes) - n_through, len(lanes)))
+        limits.append(min(lanes[k].getSpeed() for k in range(len(lanes) - n_through, len(lanes))))
+        if i + 1 < len(chain):
+            nxt = chain[i + 1]
+            target = nxt.getLanes()[len(nxt.getLanes()) - n_through]
+            vias = [c.getViaLaneID() for c in right.getOutgoing() if c.getToLane() is target and c.getViaLaneID()]
+            for via in vias[:1]:
+                with_internal = net.getLane(via)
+                pts.extend(with_internal.getShape())
+    if len(chain) == 1 and len(pts) < 2:
+        raise NetworkError(f"edge '{chain[0].getID()}' has no lane shape to drive along.")
+    width = float(np.median(widths))
+    if not 2.5 <= width <= 6.0:
+        raise NetworkError(f"the route's lanes are {width:.2f} m wide; lcpersona drives lanes of 2.5-6.0 m.")
+    ref = PolylineLine([p[0] for p in pts], [p[1] for p in pts])
+    edge_starts = tuple(round(ref.to_sl(x, y)[0], 3) if k else 0.0 for k, (x, y) in enumerate(starts_xy))
+    ref._hint = 0
+    distinct = len(set(limits)) > 1
+    road = Road(
+        n_lanes=n_through, lane_width=width, length=ref.length, reference=ref,
+        limit_s=edge_starts if distinct else (), limit_v=tuple(limits) if distinct else (),
+    )  # fmt: skip
+    route_ids = {e.getID() for e in chain}
+    on = tuple(
+        (inc.getID(), e.getID())
+        for e in chain[1:]
+        for inc in e.getIncoming()
+        if inc.getID() not in route_ids and _drivable(inc)
+    )
+    off = tuple(
+        (e.getID(), out.getID())
+        for e in chain[:-1]
+        for out in e.getOutgoing()
+        if out.getID() not in route_ids and _drivable(out)
+    )
+    shapes = tuple(
+        np.asarray(ln.getShape(), dtype=np.float64) for e in net.getEdges(withInternal=False) for ln in e.getLanes()
+    )
+    return Route(
+        net_path=path, edges=tuple(e.getID() for e in chain), road=road, edge_starts=edge_starts,
+        n_lanes=tuple(len(e.getLanes()) for e in chain), on_ramps=on, off_ramps=off, lane_shapes=shapes,
+        speed_limit=max(limits),
+    )  # fmt: skip

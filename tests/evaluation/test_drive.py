@@ -1,0 +1,127 @@
+"""Drives in real SUMO traffic: end to end, reproducible, reactive, with footprint collisions."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lcpersona.errors import TrafficError
+from lcpersona.evaluation.drive import DriveConfig, drive
+from lcpersona.params import PAPER_TABLE
+from lcpersona.sim.sumo_bridge import SumoTraffic, TrafficDemand, boxes_overlap, load_libsumo
+from lcpersona.sim.sumo_net import load_route
+from lcpersona.sim.traffic import EgoPose
+from lcpersona.vehicle import DEFAULT_VEHICLE
+
+pytestmark = pytest.mark.slow
+
+
+def test_a_short_route_end_to_end(small_net: Path) -> None:
+    res = drive(PAPER_TABLE[("normal", "L2")], 1, DriveConfig(net=small_net))
+    run = res.run
+    assert run["reached_end"]
+    assert run["collisions"] == 0 and run["sumo_collisions"] == 0
+    assert run["plan_failures"] == 0
+    assert run["n_lane_changes"] >= 1
+    assert run["incomplete"] <= 1  # a change the end of the route cut short
+    assert run["distance"] > 2000.0
+    assert 20.0 < run["mean_speed"] <= 130 / 3.6 + 0.5
+    assert run["max_vehicles_seen"] >= 5  # there is traffic around the ego
+    for e in res.events:
+        assert 1.0 < e["T_lc"] < 10.0
+        assert 0.0 < e["max_abs_ay"] < 10.0
+        assert e["min_ttc"] > 0.0 and e["follower_decel"] >= 0.0
+        assert abs(e["to_lane"] - e["from_lane"]) == 1
+
+
+def test_a_seed_gives_the_same_drive_twice_and_another_seed_another(small_net: Path) -> None:
+    cfg = DriveConfig(net=small_net)
+    a = drive(PAPER_TABLE[("aggressive", "L1")], 7, cfg)
+    b = drive(PAPER_TABLE[("aggressive", "L1")], 7, cfg)
+    c = drive(PAPER_TABLE[("aggressive", "L1")], 8, cfg)
+    strip = lambda run: {k: v for k, v in run.items() if k != "wall_time"}  # noqa: E731
+    assert strip(a.run) == strip(b.run)
+    assert a.events == b.events
+    assert np.array_equal(a.path, b.path)
+    assert strip(a.run) != strip(c.run)
+
+
+def _pose(route, t: float, s: float, l: float, v: float) -> EgoPose:
+    ref = route.road.reference
+    x, y = ref.to_xy(s, l)
+    return EgoPose(t, x, y, ref.heading(s), v, 0.0, s, l)
+
+
+def test_a_sumo_follower_brakes_when_the_ego_cuts_in(small_net: Path) -> None:
+    """An empty road but for one SUMO car 12 m behind the ego in the left lane, both at 30 m/s.
+    Kept in its lane the ego leaves the car alone; moved into the left lane it makes it brake."""
+    route = load_route(small_net)
+    tc = load_libsumo()
+    decel = {}
+    for cut_in in (False, True):
+        with SumoTraffic(route, DEFAULT_VEHICLE, demand=TrafficDemand(density=0.0, warmup=0.0), seed=1) as traffic:
+            s0 = traffic.start(speed=30.0, min_start=300.0)
+            back = route.road.reference.to_xy(s0 - 12.0, route.road.lane_center(1))
+            tc.vehicle.add("follower", "r0", typeID="car", depart="now", departSpeed="30")
+            tc.vehicle.moveToXY("follower", "", -1, back[0], back[1], tc.vehicle.getAngle("ego"), keepRoute=2)
+            tc.vehicle.setSpeed("follower", 30.0)
+            t, s, accel = 0.0, s0, []
+            for k in range(60):  # 6 s at 10 Hz
+                l = route.road.lane_center(1) * min(k / 30.0, 1.0) if cut_in else 0.0
+                if k == 5:
+                    tc.vehicle.setSpeed("follower", -1)  # from here SUMO drives it
+                t, s = t + 0.1, s + 3.0
+                traffic.step(0.1, _pose(route, t, s, l, 30.0))
+                accel.append(tc.vehicle.getAcceleration("follower"))
+            decel[cut_in] = -min(accel[6:])
+            if cut_in:
+                assert np.nanmin(traffic.log.arrays()["follower_accel"]) == pytest.approx(min(accel), abs=1e-9)
+    assert decel[False] < 0.1
+    assert decel[True] > 1.0
+
+
+def test_collisions_come_from_the_footprints(small_net: Path) -> None:
+    route = load_route(small_net)
+    tc = load_libsumo()
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=TrafficDemand(density=0.0, warmup=0.0), seed=1) as traffic:
+        s0 = traffic.start(speed=20.0, min_start=300.0)
+        ahead = route.road.reference.to_xy(s0 + 40.0, 0.0)
+        tc.vehicle.add("slow", "r0", typeID="truck", depart="now", departSpeed="0")
+        tc.vehicle.moveToXY("slow", "", -1, ahead[0], ahead[1], tc.vehicle.getAngle("ego"), keepRoute=2)
+        tc.vehicle.setSpeed("slow", 0.0)
+        t, s = 0.0, s0
+        while t < 4.0 and not traffic.collisions:
+            t, s = t + 0.1, s + 2.0
+            traffic.step(0.1, _pose(route, t, s, 0.0, 20.0))
+        assert [v for _, v in traffic.collisions] == ["slow"]
+        # the ego's front bumper reached the truck's rear: 40 m ahead of the start, less the truck
+        # (16.5 m, its front is at s0 + 40) and the ego's front overhang from the rear axle
+        front = DEFAULT_VEHICLE.wheel_base / 2 + DEFAULT_VEHICLE.length / 2
+        assert s + front == pytest.approx(s0 + 40.0 - 16.5, abs=2.5)
+
+
+def test_boxes_overlap_is_a_separating_axis_test() -> None:
+    def box(cx: float, cy: float, yaw: float) -> np.ndarray:
+        c, s = math.cos(yaw), math.sin(yaw)
+        return np.array(
+            [[cx + c * dx - s * dy, cy + s * dx + c * dy] for dx, dy in ((2, 1), (2, -1), (-2, -1), (-2, 1))]
+        )
+
+    assert boxes_overlap(box(0, 0, 0), box(3.9, 0, 0))
+    assert not boxes_overlap(box(0, 0, 0), box(4.1, 0, 0))
+    assert not boxes_overlap(box(0, 0, 0), box(3.0, 2.3, 0.0))
+    # rotated 45 degrees, corner first: the axis-aligned bounding boxes overlap, the boxes do not
+    assert not boxes_overlap(box(0, 0, 0), box(4.3, 1.9, math.pi / 4))
+    assert boxes_overlap(box(0, 0, 0), box(3.0, 0.5, math.pi / 4))
+
+
+def test_a_second_simulation_in_one_process_is_refused(small_net: Path) -> None:
+    route = load_route(small_net)
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=TrafficDemand(density=0.0, warmup=0.0)) as first:
+        first.start(speed=20.0)
+        second = SumoTraffic(route, DEFAULT_VEHICLE)
+        with pytest.raises(TrafficError, match="already running in this process"):
+            second.start(speed=20.0)

@@ -1,0 +1,87 @@
+"""Roads from SUMO networks: the shipped motorway, its description, routes, and bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lcpersona.errors import NetworkError
+from lcpersona.sim.sumo_net import build_network, default_network, load_description, load_route, parse_description
+from tests.evaluation.conftest import SMALL
+
+
+def test_the_default_route_is_the_motorway_the_issue_asks_for() -> None:
+    route = load_route(default_network())
+    assert route.length >= 8000.0
+    assert route.road.n_lanes == 2
+    assert route.road.lane_width == pytest.approx(3.75)
+    assert set(route.n_lanes) == {2, 3}  # a third lane at the junctions only
+    assert len(route.on_ramps) >= 1 and len(route.off_ramps) >= 1
+    assert route.speed_limit == pytest.approx(130 / 3.6, abs=0.01)
+    kappa = np.abs(route.road.reference.curvatures(np.arange(0.0, route.length, 5.0)))
+    curved = kappa[kappa > 2e-4]
+    assert 1 / curved.max() == pytest.approx(800.0, rel=0.08)  # the tightest curve, R = 800 m
+    assert 1 / np.median(curved) < 3000.0 * 1.08
+    # lane 1's centre is one lane width left of the reference line everywhere on the route
+    for s in np.arange(100.0, route.length - 100.0, 700.0):
+        x, y = route.road.reference.to_xy(float(s), route.road.lane_center(1))
+        assert route.road.reference.to_sl(x, y)[1] == pytest.approx(3.75, abs=1e-3)
+
+
+def test_the_shipped_network_is_what_netconvert_builds_from_the_description(tmp_path: Path) -> None:
+    desc = Path(default_network()).with_name("motorway.yaml")
+    rebuilt = load_route(build_network(load_description(desc), tmp_path / "m.net.xml"))
+    shipped = load_route(default_network())
+    assert rebuilt.edges == shipped.edges
+    assert rebuilt.n_lanes == shipped.n_lanes
+    assert rebuilt.length == pytest.approx(shipped.length, abs=0.5)
+    assert len(rebuilt.lane_shapes) == len(shipped.lane_shapes)
+    for a, b in zip(rebuilt.lane_shapes, shipped.lane_shapes, strict=True):
+        assert np.allclose(a, b, atol=0.02)
+
+
+def test_a_route_between_two_edges_and_its_lanes(small_net: Path) -> None:
+    route = load_route(small_net, "main0", "main2")
+    assert route.edges == ("main0", "main1", "main2")
+    assert route.n_lanes == (2, 3, 2)
+    assert route.on_ramps == (("entryramp0", "main1"),)
+    assert route.edge_starts[1] == pytest.approx(700.0, abs=5.0)
+    assert load_route(small_net).edges == route.edges  # the longest path is the main line
+
+
+def test_bad_networks_and_edges_give_one_line_errors(tmp_path: Path, small_net: Path) -> None:
+    bad = tmp_path / "bad.net.xml"
+    bad.write_text("<net><edge id='a'>\n")
+    with pytest.raises(NetworkError, match=r"bad\.net\.xml: not a SUMO network") as err:
+        load_route(bad)
+    assert "\n" not in str(err.value)
+    with pytest.raises(NetworkError, match="cannot read the SUMO network"):
+        load_route(tmp_path / "missing.net.xml")
+    with pytest.raises(
+        NetworkError, match=r"edge 'nope' does not exist in .*small\.net\.xml; its edges: entryramp0, main0"
+    ):
+        load_route(small_net, "nope", "main2")
+    with pytest.raises(NetworkError, match="no route for a passenger car from edge 'main2' to edge 'main0'"):
+        load_route(small_net, "main2", "main0")
+    with pytest.raises(NetworkError, match="give both a start edge and an end edge"):
+        load_route(small_net, "main0", None)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"lanes": 0}, "'lanes' must be a number in \\[1, 8\\]"),
+        (
+            {"ramps": [{"kind": "on", "at": 700.0, "lane_length": 250.0, "length": 300.0, "speed_kmh": 80.0}]},
+            "'ramps\\[0\\].kind' must be 'entry' or 'exit'. Got 'on' instead.",
+        ),
+        ({"alignment": [{"arc": {"radius": 10.0, "angle": 5.0}}]}, "'alignment\\[0\\].arc.radius' must be a number"),
+        ({"alignment": []}, "'alignment' must be a non-empty list"),
+        ({"speed": 3}, "unknown field 'speed'"),
+    ],
+)
+def test_bad_descriptions_are_refused(change: dict, message: str) -> None:
+    with pytest.raises(NetworkError, match=message):
+        parse_description({**SMALL, **change}, "d.yaml")
