@@ -45,3 +45,4 @@ bench: setup
 	$(BIN)/python benchmarks/sim.py
 	$(BIN)/python benchmarks/sweep.py
 	$(BIN)/python benchmarks/classify.py
+	$(BIN)/python benchmarks/evaluate.py

@@ -478,7 +478,7 @@ def evaluate(
     net: Annotated[str | None, typer.Option(help="A SUMO .net.xml (default: the shipped motorway).")] = None,
     start_edge: Annotated[str | None, typer.Option(help="Route start edge (default: the longest path).")] = None,
     end_edge: Annotated[str | None, typer.Option(help="Route end edge (with --start-edge).")] = None,
-    vehicle: Annotated[str, typer.Option(help="Ego vehicle model: dynamic (default) or kinematic.")] = "dynamic",
+    vehicle: Annotated[str, typer.Option(help="Ego vehicle model: kinematic (default) or dynamic.")] = "kinematic",
     workers: Annotated[int | None, typer.Option(min=1, help="Worker processes (default: all cores).")] = None,
     scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address, e.g. tcp://HOST:8786.")] = None,
     out: Annotated[

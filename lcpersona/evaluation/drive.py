@@ -35,6 +35,9 @@ __all__ = ["FOLLOWER_WINDOW", "DriveConfig", "DriveResult", "drive"]
 
 FOLLOWER_WINDOW = 3.0  # [s] after a change's end in which the follower's braking counts
 PATH_EVERY = 1.0  # [s] spacing of the ego path kept for the route map
+#: The ego starts at the first free place past this station [m]: the inflow enters at the route's
+#: start at its desired speed, and needs room to settle behind a slower ego.
+START_STATION = 300.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -45,8 +48,8 @@ class DriveConfig:
         net: SUMO network (None: the shipped default motorway).
         start_edge, end_edge: the route (both None: the network's longest path).
         demand: the background traffic.
-        model: the ego's vehicle model (dynamic single track by default: the paper drove a full
-            vehicle model in CarMaker).
+        model: the ego's vehicle model: kinematic by default, as everywhere in lcpersona (the
+            dynamic single track is selectable; docs/evaluation.md says where it still loses control).
         start_speed: the ego's speed when it starts [m/s].
         max_duration: a drive that has not reached the end after this long stops there [s].
     """
@@ -55,7 +58,7 @@ class DriveConfig:
     start_edge: str | None = None
     end_edge: str | None = None
     demand: TrafficDemand = field(default_factory=TrafficDemand)
-    model: VehicleModel = VehicleModel.DYNAMIC
+    model: VehicleModel = VehicleModel.KINEMATIC
     start_speed: float = 30.0
     max_duration: float = 1800.0
 
@@ -94,7 +97,7 @@ def drive(
     sim_cfg = SimConfig(model=cfg.model, stop_when_done=False)
     veh = sim_cfg.vehicle_params
     with SumoTraffic(route, veh, demand=cfg.demand, seed=seed) as traffic:
-        s0 = traffic.start(speed=cfg.start_speed)
+        s0 = traffic.start(speed=cfg.start_speed, min_start=START_STATION)
         scenario = Scenario(
             name=f"{route.net_path.name}:{route.edges[0]}->{route.edges[-1]}", road=route.road,
             speed_limit=route.speed_limit, duration=cfg.max_duration,

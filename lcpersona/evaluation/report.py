@@ -219,7 +219,7 @@ def route_map(ev: Evaluation, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(12, 4.5))
+    fig, ax = plt.subplots(figsize=(12, 5.0))
     for shape in ev.route.lane_shapes:
         ax.plot(shape[:, 0], shape[:, 1], color="0.75", lw=0.6)
     if ev.paths:
@@ -234,7 +234,11 @@ def route_map(ev: Evaluation, path: Path) -> None:
                        label=f"{s.value}: change left")  # fmt: skip
             ax.scatter(sub.loc[~left, "x"], sub.loc[~left, "y"], s=14, marker="v", color=STYLE_COLORS[s.value],
                        alpha=0.6, label=f"{s.value}: change right")  # fmt: skip
-    ax.set_aspect("equal", adjustable="datalim")
+    pts = np.concatenate(ev.route.lane_shapes)
+    pad = 0.03 * float(np.ptp(pts[:, 0]))
+    ax.set_xlim(float(pts[:, 0].min()) - pad, float(pts[:, 0].max()) + pad)
+    ax.set_ylim(float(pts[:, 1].min()) - pad, float(pts[:, 1].max()) + pad)
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(f"{ev.route.net_path.name}: {ev.route.length / 1000:.2f} km route, lane-change starts", fontsize=10)

@@ -71,6 +71,10 @@ class LQRGains:
     speed_bin: float = 0.5
 
 
+#: Share of the friction limit mu g the LQR tracker's steering may ask for (steady state).
+FRICTION_SHARE = 0.9
+
+
 class LQRTracker:
     """Apollo-style tracking for the dynamic model: lateral LQR on the linear single-track error
     model (discretised at the control step, gain cached per speed bin) plus curvature feedforward
@@ -134,7 +138,10 @@ class LQRTracker:
         feedback = -float(k @ state)
         v2k = vv * vv * kappa_ref
         ff = c.wheel_base * kappa_ref + self._kv * v2k - k[2] * (c.lr * kappa_ref - self._lf_m_over_cr_l * v2k)
-        return float(feedback + ff)
+        # friction-aware limit (what an ESC does): never ask for more steady-state lateral acceleration
+        # than FRICTION_SHARE of mu g; past it the tyres saturate and the car spins instead of turning
+        limit = (c.wheel_base + self._kv * vv * vv) * FRICTION_SHARE * c.max_lateral_acceleration / (vv * vv)
+        return float(min(max(feedback + ff, -limit), limit))
 
     def longitudinal(self, s: float, v: float, s_ref: float, v_ref: float, a_ref: float) -> float:
         g = self.gains

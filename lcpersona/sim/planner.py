@@ -35,7 +35,11 @@ PATH_BUFFER = 0.5  # [m] lateral and longitudinal clearance of a carved-out vehi
 #: Curvature speed limit: sqrt(a_lat_max / |kappa|) [m/s^2]. 4 m/s^2 is about 0.4 g, above every
 #: paper preset's lane change (max 3.5 m/s^2), so on a straight road it only acts in tight manoeuvres.
 MAX_LATERAL_ACCELERATION = 4.0
+#: Lateral deceleration [m/s^2] assumed when the path corridor makes room for the car's lateral motion
+#: to die out (an aborted lane change is still moving out when it turns back).
+ABORT_LATERAL_ACCELERATION = 5.0
 COMFORT_DECELERATION = -2.0  # [m/s^2] the curvature limit never asks for more braking than this
+COMFORT_JERK = -2.0  # [m/s^3] ... nor for braking harder faster than this (half the speed QP's jerk bound)
 CURVATURE_EVERY = 10  # evaluate the reference line's curvature every 10 knots (5 m), interpolate
 FOLLOW_HEADWAY = 1.0  # [s] time gap the reference keeps behind a car ahead
 LATERAL_MARGIN = 0.3  # [m] extra lateral clearance for an ST overlap
@@ -137,6 +141,7 @@ class Planner:
         self.front_offset = vehicle.wheel_base / 2 + vehicle.length / 2  # rear axle -> front bumper [m]
         self.center_offset = vehicle.wheel_base / 2  # rear axle -> body centre [m]
         self._last_lane: int | None = None
+        self._last_path: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None
         # knot times of the speed QP (Apollo's 0.1 s over 7 s, SpeedProblem's defaults)
         self._speed_t = SpeedProblem(s0=0.0, v0=0.0, v_cruise=cruise_speed).t
         self.speed_time = 0.0
@@ -157,6 +162,16 @@ class Planner:
         )  # fmt: skip
         n = round(self.path_length / PATH_DS) + 1
         lo, hi = np.full(n, lo0), np.full(n, hi0)
+        # room for the car's lateral motion to die out (an aborted change is still moving out): the
+        # offset it reaches braking its lateral speed at the path's lateral-acceleration bound
+        ddl_max = ABORT_LATERAL_ACCELERATION / max(start.v, MIN_WEIGHT_SPEED) ** 2
+        l0, dl0 = start.l - center, start.dl
+        reach = l0 + 1.2 * math.copysign(dl0 * dl0 / (2.0 * ddl_max), dl0) + math.copysign(0.2, dl0)
+        stop_at = min(round(1.5 * abs(dl0) / ddl_max / PATH_DS) + 1, n)
+        if dl0 > 0.0:
+            hi[:stop_at] = np.maximum(hi[:stop_at], reach)
+        elif dl0 < 0.0:
+            lo[:stop_at] = np.minimum(lo[:stop_at], reach)
         if not carve:
             return lo, hi
         xs = start.s + np.arange(n) * PATH_DS  # rear-axle stations of the knots
@@ -238,49 +253,72 @@ class Planner:
             pl = ls[:, None] + d[None, :] * np.sin(theta)[:, None]
             pl_lo, pl_hi = float(pl.min()), float(pl.max())
             s_far = float(ps.max())
+        # the blocked station per (vehicle, knot): vehicles keeping their lane all at once, then the
+        # ones changing lanes (few) one by one
+        keeping: list[VehicleSnapshot] = []
+        bounds: list[tuple[FloatArray, float]] = []  # (first blocked station per knot, vehicle speed)
         for o in ahead:
             half = veh.width / 2 + o.width / 2 + LATERAL_MARGIN
             if o.s - o.length / 2 > s_far:
                 continue  # beyond every station the car can reach in the horizon
-            if o.dl == 0.0 and (o.l + half <= pl_lo or o.l - half >= pl_hi):
-                continue  # beside every body point of the whole path
-            so = o.s + o.v * tk  # (T,)
             if o.dl == 0.0:
-                lat2 = np.abs(pl - o.l) < half  # (stations, points)
-                rows = lat2.any(axis=1)
-                if not rows.any():
-                    continue
-                # the body points beside the vehicle are a contiguous run along the body (a straight
-                # line crossing a band), so "one of them inside its box" is "their station span
-                # [p_min, p_max] meets the box's (so - L/2, so + L/2)": (T, stations), not x points
-                p_min = np.where(lat2, ps, np.inf).min(axis=1)[rows]
-                p_max = np.where(lat2, ps, -np.inf).max(axis=1)[rows]
-                half_len = o.length / 2
-                hit = (p_max[None, :] > so[:, None] - half_len) & (p_min[None, :] < so[:, None] + half_len)
-                blocked = np.zeros((len(tk), len(xs)), dtype=bool)
-                blocked[:, rows] = hit
-            else:  # a lane change under way: it moves on at its lateral speed into the next lane's centre
-                w = self.road.lane_width
-                l_end = (math.floor(o.l / w + 0.5) + (1 if o.dl > 0 else -1)) * w
-                lo_t = np.clip(o.l + o.dl * tk, min(o.l, l_end), max(o.l, l_end))
-                lat = np.abs(pl[None, :, :] - lo_t[:, None, None]) < half
-                if not lat.any():
-                    continue
-                # (T, stations, points): a body point inside the vehicle's box at time t
-                inside = lat & (np.abs(ps[None, :, :] - so[:, None, None]) < o.length / 2)
-                blocked = inside.any(axis=2)
-            first = np.where(blocked.any(axis=1), xs[np.argmax(blocked, axis=1)], np.inf)
-            bound = first - (STOP_GAP if o.v < 0.5 else FOLLOW_MIN_GAP)
+                if o.l + half > pl_lo and o.l - half < pl_hi:  # else beside every body point of the path
+                    keeping.append(o)
+                continue
+            # a lateral move under way (a lane change, a merge from a converging ramp): it goes on at
+            # its lateral speed up to the first lane centre ahead of it in that direction
+            w = self.road.lane_width
+            k = math.ceil((o.l - 0.05) / w) if o.dl > 0 else math.floor((o.l + 0.05) / w)
+            l_end = min(max(k * w, -w), (self.road.n_lanes - 1) * w)  # no further than a lane beyond
+            lo_t = np.clip(o.l + o.dl * tk, min(o.l, l_end), max(o.l, l_end))
+            lat = np.abs(pl[None, :, :] - lo_t[:, None, None]) < half
+            if not lat.any():
+                continue
+            so = o.s + o.v * tk  # (T,)
+            # (T, stations, points): a body point inside the vehicle's box at time t
+            blocked = (lat & (np.abs(ps[None, :, :] - so[:, None, None]) < o.length / 2)).any(axis=2)
+            bounds.append((np.where(blocked.any(axis=1), xs[np.argmax(blocked, axis=1)], np.inf), o.v))
+        if keeping:
+            ol = np.array([o.l for o in keeping])
+            half_w = veh.width / 2 + np.array([o.width for o in keeping]) / 2 + LATERAL_MARGIN
+            half_len = np.array([o.length for o in keeping]) / 2
+            so_all = np.array([o.s for o in keeping])[:, None] + np.array([o.v for o in keeping])[:, None] * tk
+            lat_v = np.abs(pl[None, :, :] - ol[:, None, None]) < half_w[:, None, None]  # (V, stations, points)
+            # the body points beside a vehicle are a contiguous run along the body (a straight line
+            # crossing a band), so "one of them inside its box" is "their station span
+            # [p_min, p_max] meets the box's (so - L/2, so + L/2)": (V, T, stations), not x points
+            p_min = np.where(lat_v, ps[None], np.inf).min(axis=2)
+            p_max = np.where(lat_v, ps[None], -np.inf).max(axis=2)
+            hit = (p_max[:, None, :] > (so_all - half_len[:, None])[:, :, None]) & (
+                p_min[:, None, :] < (so_all + half_len[:, None])[:, :, None]
+            )
+            first_v = np.where(hit.any(axis=2), xs[np.argmax(hit, axis=2)], np.inf)  # (V, T)
+            bounds += [(first_v[k], o.v) for k, o in enumerate(keeping)]
+        for first, v_o in bounds:
+            bound = first - (STOP_GAP if v_o < 0.5 else FOLLOW_MIN_GAP)
             s_upper = np.minimum(s_upper, bound)
-            s_ref = np.where(np.isfinite(bound), np.minimum(s_ref, bound - FOLLOW_HEADWAY * o.v), s_ref)
+            s_ref = np.where(np.isfinite(bound), np.minimum(s_ref, bound - FOLLOW_HEADWAY * v_o), s_ref)
         # inside the gap already: stand still rather than back up (the QP's s >= s0)
         s_upper = np.maximum(s_upper, start.s)
         s_ref = np.maximum.accumulate(np.maximum(s_ref, start.s))
         return s_upper, np.minimum(s_ref, s_upper)
 
-    def _v_limit(self, start: PlanStart, s_ref: FloatArray, path_s: FloatArray, kappa: FloatArray) -> FloatArray:
+    def _reachable(self, start: PlanStart, a_min: float) -> FloatArray:
+        """The lowest speed per knot the speed QP can surely reach: from a0, braking harder at
+        COMFORT_JERK down to max(COMFORT_DECELERATION, a_min) (within the QP's jerk and a_min
+        bounds, so a limit never below it keeps the QP feasible)."""
+        t = self._speed_t
+        floor = max(COMFORT_DECELERATION, a_min)
+        a0 = max(start.a, -20.0)
+        a = np.maximum(a0 + COMFORT_JERK * t, min(a0, floor))
+        v = start.v + np.concatenate([[0.0], np.cumsum(0.5 * (a[1:] + a[:-1]) * np.diff(t))])
+        return np.maximum(v, 0.0)
+
+    def _v_limit(
+        self, start: PlanStart, s_ref: FloatArray, path_s: FloatArray, kappa: FloatArray, a_min: float
+    ) -> FloatArray:
         """Per speed knot: the road limit (at least v0, Apollo's relaxation) and the curvature limit."""
-        reachable = np.maximum(start.v + COMFORT_DECELERATION * self._speed_t, 0.0)
+        reachable = self._reachable(start, a_min)
         if self.road.limit_s:  # limits along the road: each knot's own, eased in at comfortable braking
             base = np.maximum(self.road.speed_limits(s_ref, self.speed_limit), reachable)
         else:
@@ -314,22 +352,31 @@ class Planner:
         found = self._path(start, lane, params, others, period)
         if found is None:
             fallback = "path"
-            n = round(self.path_length / PATH_DS) + 1
-            rel = np.arange(n) * PATH_DS
-            path_s: FloatArray = np.asarray(start.s + rel, dtype=np.float64)
-            path_l, path_dl, path_ddl = np.full(n, start.l), np.zeros(n), np.zeros(n)
+            last = self._last_path
+            if last is not None and last[0][0] <= start.s and last[0][-1] > start.s + 20.0:
+                # Apollo's fallback: keep following the last good path (a path the car can drive),
+                # held straight beyond its end
+                keep = last[0] >= start.s
+                path_s = np.asarray(last[0][keep], dtype=np.float64)
+                path_l, path_dl, path_ddl = last[1][keep], last[2][keep], last[3][keep]
+            else:  # none: straight ahead at the current offset
+                n = round(self.path_length / PATH_DS) + 1
+                rel = np.arange(n) * PATH_DS
+                path_s = np.asarray(start.s + rel, dtype=np.float64)
+                path_l, path_dl, path_ddl = np.full(n, start.l), np.zeros(n), np.zeros(n)
         else:
             path, ln = found
             center = self.road.lane_center(ln)
             path_s = np.asarray(start.s + path.s, dtype=np.float64)
             path_l, path_dl, path_ddl = path.l + center, path.dl, path.ddl
+            self._last_path = (path_s, path_l, path_dl, path_ddl)
         s_upper, s_ref = self._st_bounds(start, path_s, path_l, path_dl, others)
         coarse = path_s[::CURVATURE_EVERY]
         kappa = np.asarray(
             np.interp(path_s, coarse, self.road.reference.curvatures(coarse)) + path_ddl / (1.0 + path_dl**2) ** 1.5,
             dtype=np.float64,
         )
-        v_limit = self._v_limit(start, s_ref, path_s, kappa)
+        v_limit = self._v_limit(start, s_ref, path_s, kappa, params.a_min)
         problem = SpeedProblem(
             s0=start.s, v0=start.v, a0=start.a, v_cruise=self.cruise, v_limit=v_limit,
             s_lower=np.full(len(self._speed_t), start.s), s_upper=s_upper, s_ref=s_ref,

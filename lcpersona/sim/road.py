@@ -205,21 +205,34 @@ class PolylineLine:
         self, x: FloatArray, y: FloatArray, s_hint: float, window: float = 400.0
     ) -> tuple[FloatArray, FloatArray]:
         """Frenet coordinates of many points near station ``s_hint`` (within ``window`` metres
-        along the line): one vectorised nearest-knot search, then :meth:`to_sl` from there."""
-        n = len(x)
-        out_s, out_l = np.empty(n), np.empty(n)
-        if n == 0:
-            return out_s, out_l
+        along the line), all at once: the nearest knot, the segment before or after it, and the
+        same heading correction as :meth:`to_sl` (so the same answer, vectorised)."""
+        x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+        if len(x) == 0:
+            return np.empty(0), np.empty(0)
+        segs = self._segments
         lo = max(int((s_hint - window) / POLYLINE_DS), 0)
-        hi = min(int((s_hint + window) / POLYLINE_DS) + 1, self._segments)
+        hi = min(int((s_hint + window) / POLYLINE_DS) + 1, segs + 1)
         kx, ky = self.x[lo:hi], self.y[lo:hi]
-        near = lo + np.argmin((x[:, None] - kx[None, :]) ** 2 + (y[:, None] - ky[None, :]) ** 2, axis=1)
-        keep = self._hint
-        for k in range(n):
-            self._hint = int(near[k])
-            out_s[k], out_l[k] = self.to_sl(float(x[k]), float(y[k]))
-        self._hint = keep
-        return out_s, out_l
+        j = lo + np.argmin((x[:, None] - kx[None, :]) ** 2 + (y[:, None] - ky[None, :]) ** 2, axis=1)
+        i = np.minimum(j, segs - 1)
+        u = (x - self.x[i]) * self._tx[i] + (y - self.y[i]) * self._ty[i]
+        back = (u < 0.0) & (i > 0)  # the point projects onto the segment before the nearest knot
+        i = np.where(back, i - 1, i)
+        u = (x - self.x[i]) * self._tx[i] + (y - self.y[i]) * self._ty[i]
+        s = i * POLYLINE_DS + u
+        th = self._headings(s)
+        c, sn = np.cos(th), np.sin(th)
+        tx, ty = self._tx[i], self._ty[i]
+        s = s + ((x - self.x[i] - u * tx) * c + (y - self.y[i] - u * ty) * sn) / np.maximum(tx * c + ty * sn, 0.5)
+        k = np.clip((s / POLYLINE_DS).astype(np.int64), 0, segs - 1)
+        w = s - k * POLYLINE_DS
+        th = self._headings(s)
+        px, py = self.x[k] + w * self._tx[k], self.y[k] + w * self._ty[k]
+        return s, -(x - px) * np.sin(th) + (y - py) * np.cos(th)
+
+    def _headings(self, s: FloatArray) -> FloatArray:
+        return np.asarray(np.interp(s, self.s, self._theta), dtype=np.float64)
 
     def heading(self, s: float) -> float:
         q = min(max(s / POLYLINE_DS, 0.0), float(len(self._theta) - 1))

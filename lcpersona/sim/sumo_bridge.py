@@ -49,6 +49,8 @@ LATERAL_REACH = 8.0  # [m] beyond the road edges a vehicle is on another road
 COLLISION_CHECK = 25.0  # [m] centre distance under which the footprints are checked
 TRUCK_SPEEDS_KMH = (80.0, 85.0, 90.0)
 MAX_DL = 3.0  # [m/s] cap of an estimated lateral speed (a jump is a lane reassignment, not motion)
+MIN_DL = 0.3  # [m/s] a smaller lateral speed is reported as 0 (SUMO's lane change: ~1.2 m/s)
+DL_SMOOTHING = 0.5  # weight of the newest difference in the lateral-speed estimate
 
 
 def load_libsumo() -> ModuleType:
@@ -193,13 +195,14 @@ def boxes_overlap(a: FloatArray, b: FloatArray) -> bool:
 class SafetyLog:
     """Per SUMO step: time [s] (from the ego's start), gap to the vehicle ahead [m] (bumper to
     bumper, inf: none), time to collision [s] (inf: not closing), time headway [s], and the
-    acceleration of the vehicle right behind the ego [m/s^2] (nan: none)."""
+    acceleration of the vehicle right behind the ego [m/s^2] (nan: none) and its id ("": none)."""
 
     t: list[float] = field(default_factory=list)
     gap: list[float] = field(default_factory=list)
     ttc: list[float] = field(default_factory=list)
     thw: list[float] = field(default_factory=list)
     follower_accel: list[float] = field(default_factory=list)
+    follower: list[str] = field(default_factory=list)
 
     def arrays(self) -> dict[str, FloatArray]:
         return {k: np.asarray(getattr(self, k), dtype=np.float64) for k in ("t", "gap", "ttc", "thw", "follower_accel")}
@@ -237,7 +240,7 @@ class SumoTraffic:
         self._since_step = 0.0
         self._snaps: list[VehicleSnapshot] = []
         self._accel: dict[str, float] = {}
-        self._last_l: dict[str, float] = {}
+        self._last_l: dict[str, tuple[float, float]] = {}  # id -> (offset, smoothed lateral speed)
         self._hit: set[str] = set()
         self._boxes: dict[str, FloatArray] = {}
         self._pairs: set[tuple[str, str]] = set()
@@ -263,6 +266,9 @@ class SumoTraffic:
             "--seed", str(self.seed), "--no-step-log", "true", "--no-warnings", "true",
             "--lanechange.duration", "3.0", "--collision.action", "warn", "--collision.check-junctions", "true",
             "--time-to-teleport", "-1", "--default.carfollowmodel", "IDM", "--duration-log.disable", "true",
+            # a vehicle SUMO cannot insert within a second is dropped: a late fill vehicle would
+            # otherwise appear out of nowhere next to the ego minutes later
+            "--max-depart-delay", "1",
         ]  # fmt: skip
         try:
             tc.start(cmd)
@@ -357,7 +363,7 @@ class SumoTraffic:
         lo_edge, hi_edge = self.road.edges
         snaps: list[VehicleSnapshot] = []
         accel: dict[str, float] = {}
-        last_l: dict[str, float] = {}
+        last_l: dict[str, tuple[float, float]] = {}
         for k, vid in enumerate(ids):
             s, l = float(s_arr[k]), float(l_arr[k])
             if not (lo_edge - LATERAL_REACH <= l <= hi_edge + LATERAL_REACH):
@@ -365,10 +371,11 @@ class SumoTraffic:
             if not (ego_s - PERCEPTION_BEHIND <= s <= ego_s + PERCEPTION_RADIUS):
                 continue
             prev = self._last_l.get(vid)
-            dl = 0.0 if prev is None else float(np.clip((l - prev) / SUMO_STEP, -MAX_DL, MAX_DL))
-            if abs(dl) < 0.05:
-                dl = 0.0
-            last_l[vid] = l
+            raw = 0.0 if prev is None else float(np.clip((l - prev[0]) / SUMO_STEP, -MAX_DL, MAX_DL))
+            rate = raw if prev is None else DL_SMOOTHING * raw + (1.0 - DL_SMOOTHING) * prev[1]
+            last_l[vid] = (l, rate)
+            # below MIN_DL it is the lane shapes' wiggle against the reference line, not a lane change
+            dl = rate if abs(rate) >= MIN_DL else 0.0
             accel[vid] = float(res[vid][c.VAR_ACCELERATION])
             snaps.append(
                 VehicleSnapshot(vid, s, l, float(res[vid][c.VAR_SPEED]), float(length[k]), float(width[k]), dl)
@@ -429,7 +436,7 @@ class SumoTraffic:
         es = ego.s + self.center_offset
         half_w = self.ego.width / 2
         lead_gap, lead_dv = math.inf, 0.0
-        foll_gap, foll_acc = math.inf, math.nan
+        foll_gap, foll_acc, foll_id = math.inf, math.nan, ""
         for o in self._snaps:
             if abs(o.l - ego.l) >= half_w + o.width / 2:
                 continue
@@ -437,13 +444,14 @@ class SumoTraffic:
             if o.s >= es and gap < lead_gap:
                 lead_gap, lead_dv = gap, ego.v - o.v
             elif o.s < es and gap < foll_gap:
-                foll_gap, foll_acc = gap, self._accel.get(o.name, math.nan)
+                foll_gap, foll_acc, foll_id = gap, self._accel.get(o.name, math.nan), o.name
         log = self.log
         log.t.append(ego.t)
         log.gap.append(lead_gap)
         log.ttc.append(max(lead_gap, 0.0) / lead_dv if lead_dv > 1e-3 and math.isfinite(lead_gap) else math.inf)
         log.thw.append(max(lead_gap, 0.0) / ego.v if ego.v > 1.0 and math.isfinite(lead_gap) else math.inf)
         log.follower_accel.append(foll_acc)
+        log.follower.append(foll_id)
 
 
 def _sumo_angle(yaw: float) -> float:

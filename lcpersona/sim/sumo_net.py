@@ -216,32 +216,24 @@ def _plain_xml(desc: MotorwayDescription) -> tuple[str, str, str]:
         )
     for i, r in enumerate(desc.ramps):
         rid = f"{r.kind}ramp{i}"
-        if r.kind == "entry":
-            s_end = r.at
-            s_beg = max(s_end - r.length, 0.0)
-            pts = shape(
-                s_beg,
-                s_end,
-                lambda s, s_beg=s_beg, s_end=s_end: -border - RAMP_SWING * ((s_end - s) / (s_end - s_beg)) ** 2,
-            )
-            nodes.append(f'  <node id="{rid}_from" x="{pts[0][0]:.3f}" y="{pts[0][1]:.3f}"/>')
-            edges.append(
-                f'  <edge id="{rid}" from="{rid}_from" to="{r.kind}{i}a" numLanes="1" speed="{r.speed:.3f}" '
-                f'width="{w:g}" priority="5" shape="{_pts(pts)}"/>'
-            )
-        else:
-            s_beg = r.at + r.lane_length
-            s_end = min(s_beg + r.length, total)
-            pts = shape(
-                s_beg,
-                s_end,
-                lambda s, s_beg=s_beg, s_end=s_end: -border - RAMP_SWING * ((s - s_beg) / (s_end - s_beg)) ** 2,
-            )
-            nodes.append(f'  <node id="{rid}_to" x="{pts[-1][0]:.3f}" y="{pts[-1][1]:.3f}"/>')
-            edges.append(
-                f'  <edge id="{rid}" from="{r.kind}{i}b" to="{rid}_to" numLanes="1" speed="{r.speed:.3f}" '
-                f'width="{w:g}" priority="5" shape="{_pts(pts)}"/>'
-            )
+        entry = r.kind == "entry"
+        # an on-ramp swings in to the carriageway's right border at `at`; an off-ramp swings out after its lane
+        s_beg = max(r.at - r.length, 0.0) if entry else r.at + r.lane_length
+        s_end = r.at if entry else min(s_beg + r.length, total)
+        near = s_end if entry else s_beg  # where the ramp meets the extra lane
+
+        def offset(s: float, near: float = near, span: float = s_end - s_beg) -> float:
+            return -border - RAMP_SWING * ((s - near) / span) ** 2
+
+        pts = shape(s_beg, s_end, offset)
+        free = f"{rid}_from" if entry else f"{rid}_to"  # the ramp's node away from the carriageway
+        x, y = pts[0] if entry else pts[-1]
+        nodes.append(f'  <node id="{free}" x="{x:.3f}" y="{y:.3f}"/>')
+        frm, to = (free, f"{r.kind}{i}a") if entry else (f"{r.kind}{i}b", free)
+        edges.append(
+            f'  <edge id="{rid}" from="{frm}" to="{to}" numLanes="1" speed="{r.speed:.3f}" '
+            f'width="{w:g}" priority="5" shape="{_pts(pts)}"/>'
+        )
     # lane-to-lane connections: through lanes keep their place counted from the left
     for j in range(len(main_ids) - 1):
         (e0, n0), (e1, n1) = main_ids[j], main_ids[j + 1]

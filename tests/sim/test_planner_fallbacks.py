@@ -73,11 +73,41 @@ def test_curvature_speed_limit_and_the_above_limit_relaxation() -> None:
     kappa = np.where(path_s > 100.0, 0.02, 0.0)  # a bend of R = 50 m starting 100 m ahead
     start = PlanStart(s=0.0, v=20.0, a=0.0, l=0.0, dl=0.0, ddl=0.0)
     s_ref = start.s + 20.0 * np.arange(71) * 0.1
-    v_lim = planner._v_limit(start, s_ref, path_s, kappa)
+    v_lim = planner._v_limit(start, s_ref, path_s, kappa, -3.0)
     bend = np.sqrt(MAX_LATERAL_ACCELERATION / 0.02)  # 14.1 m/s
     assert v_lim[0] == pytest.approx(sc.speed_limit)  # on the straight: the road's limit
-    # in the bend: sqrt(a_lat / kappa), but never below what braking at 2 m/s^2 from v0 reaches
-    assert v_lim[-1] == pytest.approx(max(bend, 20.0 - 2.0 * 7.0))
+    # in the bend: sqrt(a_lat / kappa), but never below what the car reaches braking from v0 (into
+    # 2 m/s^2 at a jerk of 2 m/s^3: 1 m/s in the first second, then 2 m/s a second)
+    assert v_lim[-1] == pytest.approx(max(bend, 20.0 - 1.0 - 2.0 * 6.0))
+    reach = planner._reachable(PlanStart(s=0.0, v=20.0, a=1.0, l=0.0, dl=0.0, ddl=0.0), -3.0)
+    assert reach[10] == pytest.approx(20.0 + 1.0 * 1.0 - 0.5 * 2.0 * 1.0**2, abs=1e-6)  # from a0 = +1
+    assert np.all(np.diff(planner._reachable(start, -1.0)) >= -1.0 * 0.1 - 1e-9)  # never below a_min
     fast = PlanStart(s=0.0, v=35.0, a=0.0, l=0.0, dl=0.0, ddl=0.0)  # above the 27.8 m/s limit
-    v_fast = planner._v_limit(fast, fast.s + 35.0 * np.arange(71) * 0.1, path_s, np.zeros_like(path_s))
+    v_fast = planner._v_limit(fast, fast.s + 35.0 * np.arange(71) * 0.1, path_s, np.zeros_like(path_s), -3.0)
     assert np.all(v_fast == pytest.approx(35.0))  # Apollo's relaxation: max(limit, v0)
+
+
+def test_a_vehicle_moving_sideways_is_predicted_up_to_the_next_lane_centre_only() -> None:
+    """A merging car on a converging ramp (right of the road, moving left) goes to the first lane
+    centre in its way, the acceleration lane's: it does not block the ego in lane 0 (the phantom it
+    was when its lateral speed was extrapolated over the horizon). A car leaving lane 0 for lane 1
+    blocks the ego's path in lane 1, and only there."""
+    from lcpersona.sim.planner import Planner, PlanStart
+    from lcpersona.sim.road import Road
+    from lcpersona.sim.traffic import VehicleSnapshot
+    from lcpersona.vehicle import DEFAULT_VEHICLE
+
+    road = Road(n_lanes=2)
+    planner = Planner(road, DEFAULT_VEHICLE, cruise_speed=35.0, speed_limit=36.1)
+    start = PlanStart(s=0.0, v=34.0, a=0.0, l=0.0, dl=0.0, ddl=0.0)
+    path_s = np.arange(0.0, 300.0, 0.5)
+    zeros = np.zeros_like(path_s)
+    merging = VehicleSnapshot("ramp", s=30.0, l=-4.94, v=21.0, length=4.6, width=1.8, dl=0.9)
+    su, _ = planner._st_bounds(start, path_s, zeros, zeros, [merging])
+    assert np.all(np.isinf(su))
+    leaving = VehicleSnapshot("leaver", s=40.0, l=0.3, v=25.0, length=4.6, width=1.8, dl=1.2)
+    su_lane1, _ = planner._st_bounds(start, path_s, zeros + 3.75, zeros, [leaving])
+    assert np.isfinite(su_lane1[-1])  # it reaches lane 1 within the horizon, ahead of the ego
+    in_lane0 = VehicleSnapshot("leaver", s=40.0, l=3.0, v=25.0, length=4.6, width=1.8, dl=1.2)
+    su_lane0, _ = planner._st_bounds(start, path_s, zeros, zeros, [in_lane0])
+    assert np.all(np.isinf(su_lane0))  # moving away from lane 0 into lane 1: it never comes back
