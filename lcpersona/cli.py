@@ -286,10 +286,7 @@ def sweep(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Sweep the 12 parameters, cluster the behaviours into styles and rank their intensity."""
-    import sys
     from pathlib import Path
-
-    from tqdm import tqdm
 
     from lcpersona.dataset.analysis import analyse
     from lcpersona.dataset.design import ParameterGrid, full_factorial, one_at_a_time, read_design, space_filling
@@ -327,12 +324,7 @@ def sweep(
                 f"Unknown scenario(s) {', '.join(unknown) or '(none)'}; allowed: suite, paper, or "
                 f"{', '.join(shipped_scenarios())}."
             )
-    bar = tqdm(total=len(d), unit="sample", desc="sweep", file=sys.stderr, disable=None)
-
-    def progress(done: int, total: int) -> None:
-        bar.n = done
-        bar.refresh()
-
+    bar, progress = _progress_bar("sweep", "sample", len(d))
     try:
         stats = run_design(
             d, out, workers=workers, executor="dask" if (scheduler or dask_local) else "local",
@@ -389,9 +381,6 @@ def sensitivity(
 ) -> None:
     """One parameter at a time over its sweep range, on the scenario suite: which of the 12 act."""
     import os
-    import sys
-
-    from tqdm import tqdm
 
     from lcpersona.dataset.sensitivity import sensitivity as run_sensitivity
     from lcpersona.dataset.sensitivity import write_outputs
@@ -410,13 +399,7 @@ def sensitivity(
     model = VehicleModel.parse(vehicle).value
     if out:
         prepare_output_dir(out, what="sensitivity output folder")
-    bar = tqdm(total=1, unit="run", desc="sensitivity", file=sys.stderr, disable=None)
-
-    def progress(done: int, total: int) -> None:
-        bar.total = total
-        bar.n = done
-        bar.refresh()
-
+    bar, progress = _progress_bar("sensitivity", "run", 1)
     try:
         result = run_sensitivity(
             params, suite=names, values=values, vehicle=model, workers=workers or os.cpu_count() or 1,

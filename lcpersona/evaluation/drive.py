@@ -11,6 +11,10 @@ the KPIs of :mod:`lcpersona.sim.kpi` and three safety figures over its window:
 - ``follower_decel``: the largest deceleration of the vehicle right behind the ego, from the
   event's start to ``FOLLOWER_WINDOW`` seconds after its end: what the change forced on the car
   it cut in front of [m/s^2, >= 0; 0 with no follower].
+
+and the lane change's own lateral acceleration, ``a_y - v^2 kappa_road`` (the curve's share taken
+out): ``max_abs_ay_lc`` and ``E_ay_lc``. On a straight road they equal ``max_abs_ay`` and ``E_ay``;
+in a curve ``max_abs_ay`` is what a passenger feels and ``max_abs_ay_lc`` what the change adds.
 """
 
 from __future__ import annotations
@@ -111,10 +115,15 @@ def drive(
     follower = np.nan_to_num(log["follower_accel"], nan=0.0)
     events, incomplete = lane_change_events(result)
     t = tr["t"].to_numpy()
+    own_ay = tr["a_y"].to_numpy() - tr["v"].to_numpy() ** 2 * route.road.reference.curvatures(tr["s"].to_numpy())
     rows: list[dict[str, Any]] = []
     for k, e in enumerate(events):
         i0 = int(np.searchsorted(t, e.t_start))
         row: dict[str, Any] = {"event": k, **e.as_dict()}
+        i1 = int(np.searchsorted(t, e.t_end, side="right"))
+        seg_t, seg_ay = t[i0:i1], own_ay[i0:i1]
+        row["max_abs_ay_lc"] = float(np.max(np.abs(seg_ay)))
+        row["E_ay_lc"] = float(np.sum(0.5 * (seg_ay[1:] ** 2 + seg_ay[:-1] ** 2) * np.diff(seg_t)))
         row["s_start"] = float(tr["s"].iloc[i0])
         row["x"], row["y"] = float(tr["x"].iloc[i0]), float(tr["y"].iloc[i0])
         row["min_ttc"] = _window_min(t_log, log["ttc"], e.t_start, e.t_end)

@@ -32,6 +32,9 @@ PAPER_KPIS: dict[tuple[str, str], tuple[float, float, float]] = {
     ("conservative", "L3"): (6.1725, 2.0355, 2.4949),
 }
 KPIS = ("T_lc", "max_abs_ay", "E_ay")
+#: The same with the lane change's own lateral acceleration (the road curve's v^2 kappa removed),
+#: compared with the paper's max|a_y| and E_ay columns.
+OWN_KPIS = {"max_abs_ay_lc": "max_abs_ay", "E_ay_lc": "E_ay"}
 #: The direction in which each KPI grows from aggressive to conservative in the paper.
 PAPER_DIRECTION = {"T_lc": +1, "max_abs_ay": -1, "E_ay": -1}
 DIST_KPIS = (("T_lc", "T_LC [s]"), ("max_abs_ay", "max |a_y| [m/s²]"), ("max_abs_dsw", "max |δ_sw| [rad]"),
@@ -53,7 +56,7 @@ def summary_table(ev: Evaluation) -> pd.DataFrame:
     for (style, level), runs in ev.runs.groupby(["style", "level"], sort=False):
         e = ev.events[(ev.events["style"] == style) & (ev.events["level"] == level)]
         row: dict[str, Any] = {"style": style, "level": level, "n_lane_changes": len(e), "n_runs": len(runs)}
-        for k in KPIS:
+        for k in (*KPIS, *OWN_KPIS):
             row[f"{k}_mean"] = float(e[k].mean()) if len(e) else math.nan
             row[f"{k}_std"] = float(e[k].std(ddof=1)) if len(e) > 1 else math.nan
         row["max_abs_ay_peak"] = float(e["max_abs_ay"].max()) if len(e) else math.nan
@@ -81,13 +84,14 @@ def agreement(table: pd.DataFrame) -> dict[str, Any]:
     conservative), and the within-style order of the levels (as ranks, against the paper's)."""
     keys = [(str(s), str(lv)) for s, lv in zip(table["style"], table["level"], strict=True)]
     out: dict[str, Any] = {"spearman": {}, "styles_ordered": {}, "within_style": {}}
-    for k in KPIS:
+    for k in (*KPIS, *OWN_KPIS):
+        col = OWN_KPIS.get(k, k)  # the paper's column it is compared with
         ours = [float(v) for v in table[f"{k}_mean"]]
-        paper = [PAPER_KPIS[key][KPIS.index(k)] for key in keys]
+        paper = [PAPER_KPIS[key][KPIS.index(col)] for key in keys]
         out["spearman"][k] = _spearman(ours, paper)
         means = [table[table["style"] == s.value][f"{k}_mean"].mean() for s in Style]
         present = [m for m in means if math.isfinite(m)]
-        d = PAPER_DIRECTION[k]
+        d = PAPER_DIRECTION[col]
         out["styles_ordered"][k] = bool(
             len(present) >= 2 and all(d * (b - a) > 0 for a, b in itertools.pairwise(present))
         )
@@ -98,7 +102,7 @@ def agreement(table: pd.DataFrame) -> dict[str, Any]:
                 continue
             vals = sub[f"{k}_mean"].to_numpy(dtype=float)
             ranks = [int(x) for x in np.argsort(np.argsort(vals)) + 1]
-            paper_vals = [PAPER_KPIS[(s.value, lv)][KPIS.index(k)] for lv in sub["level"]]
+            paper_vals = [PAPER_KPIS[(s.value, lv)][KPIS.index(col)] for lv in sub["level"]]
             paper_ranks = [int(x) for x in np.argsort(np.argsort(paper_vals)) + 1]
             within[s.value] = {"levels": list(sub["level"]), "ranks": ranks, "paper_ranks": paper_ranks,
                                "same": ranks == paper_ranks}  # fmt: skip
@@ -126,6 +130,8 @@ def summary(ev: Evaluation, table: pd.DataFrame | None = None) -> dict[str, Any]
             "max_abs_ay_peak": num(r["max_abs_ay_peak"]),
             "E_ay_mean": num(r["E_ay_mean"]),
             "E_ay_std": num(r["E_ay_std"]),
+            "max_abs_ay_lc": num(r["max_abs_ay_lc_mean"]),
+            "E_ay_lc_mean": num(r["E_ay_lc_mean"]),
             "min_ttc": num(r["min_ttc"]),
             "min_thw": num(r["min_thw"]),
             "max_follower_decel": num(r["max_follower_decel"]),
@@ -157,10 +163,12 @@ def summary(ev: Evaluation, table: pd.DataFrame | None = None) -> dict[str, Any]
 
 
 def table_markdown(table: pd.DataFrame) -> str:
-    """The table in the paper's layout: style, level, T_LC, max|a_y|, E_ay (mean ± sd), events."""
+    """The table in the paper's layout: style, level, T_LC, max|a_y|, E_ay (mean ± sd), events; then
+    min TTC, collisions and the lane change's own max|a_y| and E_ay (the road curve's share removed)."""
     lines = [
-        "| Style | Level | T_LC [s] ↓ | max\\|a_y\\| [m/s²] ↑ | E_ay ↑ | lane changes | min TTC [s] | collisions |",
-        "|---|---|---|---|---|---|---|---|",
+        "| Style | Level | T_LC [s] ↓ | max\\|a_y\\| [m/s²] ↑ | E_ay ↑ | lane changes | min TTC [s] | collisions "
+        "| own max\\|a_y\\| | own E_ay |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def ms(r: Mapping[Any, Any], k: str, digits: int) -> str:
@@ -173,7 +181,8 @@ def table_markdown(table: pd.DataFrame) -> str:
         ttc = f"{r['min_ttc']:.2f}" if math.isfinite(r["min_ttc"]) else "∞"
         lines.append(
             f"| {r['style'].capitalize()} | {r['level']} | {ms(r, 'T_lc', 3)} | {ms(r, 'max_abs_ay', 3)} | "
-            f"{ms(r, 'E_ay', 2)} | {r['n_lane_changes']} | {ttc} | {r['collisions']} |"
+            f"{ms(r, 'E_ay', 2)} | {r['n_lane_changes']} | {ttc} | {r['collisions']} | "
+            f"{ms(r, 'max_abs_ay_lc', 3)} | {ms(r, 'E_ay_lc', 2)} |"
         )
     return "\n".join(lines) + "\n"
 

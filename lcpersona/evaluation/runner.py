@@ -49,7 +49,8 @@ class Evaluation:
 
 
 EVENT_COLUMNS = ("style", "level", "seed", "event", "t_start", "t_end", "from_lane", "to_lane", "T_lc", "max_abs_ax",
-                 "E_ax", "max_abs_ay", "E_ay", "max_abs_dsw", "E_dsw", "max_abs_r", "E_r", "s_start", "x", "y",
+                 "E_ax", "max_abs_ay", "E_ay", "max_abs_dsw", "E_dsw", "max_abs_r", "E_r", "max_abs_ay_lc", "E_ay_lc",
+                 "s_start", "x", "y",
                  "min_ttc", "min_thw", "follower_decel")  # fmt: skip
 
 

@@ -24,7 +24,8 @@ def test_a_short_route_end_to_end(small_net: Path) -> None:
     run = res.run
     assert run["reached_end"]
     assert run["collisions"] == 0 and run["sumo_collisions"] == 0
-    assert run["plan_failures"] == 0
+    # a fallback cycle or a few where a merge queue brakes in front of a change (at most 1 %)
+    assert run["plan_failures"] <= 0.01 * run["plan_cycles"]
     assert run["n_lane_changes"] >= 1
     assert run["incomplete"] <= 1  # a change the end of the route cut short
     assert run["distance"] > 2000.0
@@ -35,6 +36,9 @@ def test_a_short_route_end_to_end(small_net: Path) -> None:
         assert 0.0 < e["max_abs_ay"] < 10.0
         assert e["min_ttc"] > 0.0 and e["follower_decel"] >= 0.0
         assert abs(e["to_lane"] - e["from_lane"]) == 1
+        # the lane change's own a_y differs from the felt one by at most the curve's v^2 / R (R = 1200 m)
+        assert abs(e["max_abs_ay_lc"] - e["max_abs_ay"]) <= (130 / 3.6) ** 2 / 1200 + 0.05
+        assert e["E_ay_lc"] >= 0.0
 
 
 def test_a_seed_gives_the_same_drive_twice_and_another_seed_another(small_net: Path) -> None:

@@ -54,7 +54,7 @@ def test_an_unseen_network_writes_every_output(unseen_net: Path, tmp_path: Path)
     table = pd.read_csv(out_dir / "table.csv")
     assert list(table["n_lane_changes"]) == [r["n_lane_changes"] for r in out["rows"]]
     md = (out_dir / "table.md").read_text()
-    assert md.count("\n") == 4 and "| Aggressive | L2 |" in md
+    assert md.count("\n") == 4 and "| Aggressive | L2 |" in md and "own max" in md.splitlines()[0]
     for png in ("kpi_distributions.png", "route_map.png"):
         assert (out_dir / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert json.loads((out_dir / "summary.json").read_text())["rows"] == out["rows"]
