@@ -28,7 +28,7 @@ def test_a_short_route_end_to_end(small_net: Path) -> None:
     assert run["plan_failures"] <= 0.01 * run["plan_cycles"]
     assert run["n_lane_changes"] >= 1
     assert run["incomplete"] <= 1  # a change the end of the route cut short
-    assert run["distance"] > 2000.0
+    assert run["distance"] > 1800.0  # from the start past 300 m to the planner horizon before the end
     assert 20.0 < run["mean_speed"] <= 130 / 3.6 + 0.5
     assert run["max_vehicles_seen"] >= 5  # there is traffic around the ego
     for e in res.events:
