@@ -496,8 +496,17 @@ def evaluate(
         ev = evaluate_table(
             st, styles=picked_styles, levels=picked_levels, seeds=range(1, seeds + 1), config=cfg,
             workers=workers or os.cpu_count() or 1, executor="dask" if scheduler else "local", scheduler=scheduler,
-            progress=progress,
+            progress=progress, cache_dir=Path(out) / "drives" if out else None,
         )  # fmt: skip
+    except KeyboardInterrupt:
+        bar.close()
+        kept = (
+            f"finished drives are kept in {out}/drives; re-run the same command to finish"
+            if out
+            else ("nothing was kept (no --out); a drive is deterministic, so re-running gives the same result")
+        )
+        typer.echo(f"Interrupted: {kept}.", err=True)
+        raise typer.Exit(code=130) from None
     finally:
         bar.close()
     result = write_outputs(ev, out) if out else summary(ev)

@@ -5,15 +5,21 @@ in this process."""
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from lcpersona import __version__
 from lcpersona.errors import SimulationError
 from lcpersona.evaluation.drive import DriveConfig, drive
+from lcpersona.files import atomic_write_text
 from lcpersona.params import Level, Style, StyleParams, StyleTable
 from lcpersona.runners import TaskRunner
 from lcpersona.sim.sumo_net import Route
@@ -66,8 +72,13 @@ def evaluate_table(
     scheduler: str | None = None,
     stall_timeout: float = 1800.0,
     progress: Callable[[int, int], None] | None = None,
+    cache_dir: str | Path | None = None,
 ) -> Evaluation:
-    """Drive every (style, level) of ``table`` once per seed."""
+    """Drive every (style, level) of ``table`` once per seed.
+
+    With ``cache_dir`` every finished drive is kept there (one JSON file, written atomically, named
+    by the drive and a hash of everything that determines it), and a drive already there is not
+    driven again: an interrupted evaluation resumes where it stopped."""
     cfg = config or DriveConfig()
     route = cfg.route()  # checks the network and the edges once, here, before any worker starts
     payloads: list[Payload] = [
@@ -75,25 +86,73 @@ def evaluate_table(
     ]
     if not payloads:
         raise SimulationError("Nothing to evaluate: give at least one style, one level and one seed.")
-    runner: TaskRunner[Payload, dict[str, Any]] = TaskRunner(
-        run_drive, workers=min(workers, len(payloads)), executor=executor, scheduler=scheduler,
-        stall_timeout=stall_timeout,
-    )  # fmt: skip
+    cache = Path(cache_dir) if cache_dir is not None else None
+    files: list[Path | None] = [None] * len(payloads)
+    done: list[dict[str, Any]] = []
+    todo: list[Payload] = []
+    todo_files: list[Path | None] = []
+    if cache is not None:
+        cache.mkdir(parents=True, exist_ok=True)
+        net_digest = hashlib.sha256(route.net_path.read_bytes()).hexdigest()
+        files = [cache / f"{p[0]}_{p[1]}_seed{p[3]}_{_drive_key(p, net_digest)}.json" for p in payloads]
+    for p, f in zip(payloads, files, strict=True):
+        kept = _read_kept(f) if f is not None else None
+        if kept is not None:
+            done.append(kept)
+        else:
+            todo.append(p)
+            todo_files.append(f)
     events: list[dict[str, Any]] = []
     runs: list[dict[str, Any]] = []
     paths: dict[tuple[str, str, int], np.ndarray] = {}
-    if progress:
-        progress(0, len(payloads))
-    for n, (_, out) in enumerate(runner.run(payloads), start=1):
-        events += out["events"]
+
+    def take(out: dict[str, Any]) -> None:
+        events.extend(out["events"])
         runs.append(out["run"])
         r = out["run"]
-        paths[(r["style"], r["level"], r["seed"])] = out["path"]
+        paths[(r["style"], r["level"], r["seed"])] = np.asarray(out["path"], dtype=np.float32)
+
+    for out in done:
+        take(out)
+    if progress:
+        progress(len(done), len(payloads))
+    runner: TaskRunner[Payload, dict[str, Any]] = TaskRunner(
+        run_drive, workers=max(min(workers, len(todo)), 1), executor=executor, scheduler=scheduler,
+        stall_timeout=stall_timeout,
+    )  # fmt: skip
+    for n, (i, out) in enumerate(runner.run(todo), start=len(done) + 1):
+        f = todo_files[i]
+        if f is not None:
+            atomic_write_text(f, json.dumps({**out, "path": np.asarray(out["path"]).tolist()}))
+        take(out)
         if progress:
             progress(n, len(payloads))
     ev = _sorted(pd.DataFrame(events, columns=list(EVENT_COLUMNS)), ["style", "level", "seed", "event"])
     rn = _sorted(pd.DataFrame(runs), ["style", "level", "seed"])
     return Evaluation(ev, rn, paths, route, cfg, dict(runner.outcome.pending))
+
+
+def _drive_key(payload: Payload, net_digest: str) -> str:
+    """A hash of everything that determines a drive: parameters, seed, configuration, the network's
+    bytes and lcpersona's version."""
+    _, _, values, seed, cfg = payload
+    spec = {
+        "values": values, "seed": seed, "net": net_digest, "start": cfg.start_edge, "end": cfg.end_edge,
+        "demand": dataclasses.asdict(cfg.demand), "model": cfg.model.value, "start_speed": cfg.start_speed,
+        "max_duration": cfg.max_duration, "version": __version__,
+    }  # fmt: skip
+    return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _read_kept(path: Path) -> dict[str, Any] | None:
+    """A kept drive, or None (absent, or torn by a crash: then it is driven again)."""
+    try:
+        out = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(out, dict) or not {"events", "run", "path"} <= set(out):
+        return None
+    return out
 
 
 _STYLE_RANK = {s.value: i for i, s in enumerate(Style)}

@@ -10,6 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from lcpersona.cli import app, run
+from lcpersona.sim.sumo_bridge import TrafficDemand
 
 runner = CliRunner()
 pytestmark = pytest.mark.slow
@@ -81,3 +82,67 @@ def test_bad_input_is_one_line_and_exit_2(
     assert code == 2 and out == ""
     lines = [x for x in err.strip().splitlines() if x.strip()]
     assert len(lines) == 1 and message in lines[0], err
+
+
+def test_an_interrupted_evaluation_resumes_from_its_kept_drives(small_net: Path, tmp_path: Path) -> None:
+    """With --out every finished drive is kept in DIR/drives; a re-run drives only what is missing,
+    and a torn file is driven again. Shown here with a first run of one level, then all three."""
+    from lcpersona.evaluation.drive import DriveConfig
+    from lcpersona.evaluation.runner import evaluate_table
+    from lcpersona.params import PAPER_TABLE, Level, Style
+
+    cache = tmp_path / "drives"
+    cfg = DriveConfig(net=small_net)
+    first = evaluate_table(PAPER_TABLE, styles=(Style.NORMAL,), levels=(Level.L2,), config=cfg, cache_dir=cache)
+    kept = sorted(cache.glob("*.json"))
+    assert len(kept) == 1 and kept[0].name.startswith("normal_L2_seed1_")
+    stamp = kept[0].stat().st_mtime_ns
+    calls: list[int] = []
+    seen = tuple(Level)
+    full = evaluate_table(
+        PAPER_TABLE, styles=(Style.NORMAL,), levels=seen, config=cfg, cache_dir=cache,
+        progress=lambda done, total: calls.append(done),
+    )  # fmt: skip
+    assert kept[0].stat().st_mtime_ns == stamp  # not driven again
+    assert calls[0] == 1 and calls[-1] == 3  # one was kept, two were driven
+    assert len(list(cache.glob("*.json"))) == 3
+    l2 = full.runs[full.runs["level"] == "L2"].drop(columns="wall_time").reset_index(drop=True)
+    assert l2.to_dict("records") == first.runs.drop(columns="wall_time").to_dict("records")
+    # a torn file (a crash while writing) is driven again; another density is another drive
+    kept[0].write_text('{"events": [')
+    again = evaluate_table(PAPER_TABLE, styles=(Style.NORMAL,), levels=(Level.L2,), config=cfg, cache_dir=cache)
+    assert again.runs.drop(columns="wall_time").to_dict("records") == first.runs.drop(columns="wall_time").to_dict(
+        "records"
+    )
+    other = DriveConfig(net=small_net, demand=TrafficDemand(density=6.0))
+    evaluate_table(PAPER_TABLE, styles=(Style.NORMAL,), levels=(Level.L2,), config=other, cache_dir=cache)
+    assert len(list(cache.glob("normal_L2_seed1_*.json"))) == 2
+
+
+def test_ctrl_c_keeps_the_finished_drives_and_a_rerun_finishes(small_net: Path, tmp_path: Path) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "ev"
+    argv = [sys.executable, "-m", "lcpersona", "evaluate", "--net", str(small_net), "--styles", "normal",
+            "--seeds", "2", "--workers", "2", "--out", str(out), "--json"]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while not list((out / "drives").glob("*.json")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    os.kill(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and stdout == ""
+    assert stderr.strip().splitlines()[-1] == (
+        f"Interrupted: finished drives are kept in {out}/drives; re-run the same command to finish."
+    )
+    kept = len(list((out / "drives").glob("*.json")))
+    assert 1 <= kept < 6
+    assert not (out / "summary.json").exists()
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["runs"] == 6
+    assert len(list((out / "drives").glob("*.json"))) == 6
