@@ -454,7 +454,8 @@ def evaluate(
     table: Annotated[str, typer.Option(help="paper (default), derived, or a style table file.")] = "paper",
     styles: Annotated[str | None, typer.Option(help="Comma-separated styles (default: all three).")] = None,
     levels: Annotated[str | None, typer.Option(help="Comma-separated levels (default: L1,L2,L3).")] = None,
-    seeds: Annotated[int, typer.Option(min=1, max=1000, help="Drives per preset (traffic seeds 1..N).")] = 1,
+    seeds: Annotated[int, typer.Option(min=1, max=1000, help="Drives per preset (traffic seeds S..S+N-1).")] = 1,
+    seed: Annotated[int, typer.Option(min=0, max=2**31 - 1000, help="First traffic seed S.")] = 1,
     density: Annotated[
         float, typer.Option(min=0.0, max=60.0, callback=finite, help="Traffic density [vehicles per km and lane].")
     ] = 12.0,
@@ -494,7 +495,7 @@ def evaluate(
     bar, progress = _progress_bar("evaluate", "drive", n)
     try:
         ev = evaluate_table(
-            st, styles=picked_styles, levels=picked_levels, seeds=range(1, seeds + 1), config=cfg,
+            st, styles=picked_styles, levels=picked_levels, seeds=range(seed, seed + seeds), config=cfg,
             workers=workers or os.cpu_count() or 1, executor="dask" if scheduler else "local", scheduler=scheduler,
             progress=progress, cache_dir=Path(out) / "drives" if out else None,
         )  # fmt: skip

@@ -146,3 +146,12 @@ def test_ctrl_c_keeps_the_finished_drives_and_a_rerun_finishes(small_net: Path, 
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["runs"] == 6
     assert len(list((out / "drives").glob("*.json"))) == 6
+
+
+def test_seed_picks_the_traffic(small_net: Path) -> None:
+    base = ["evaluate", "--net", str(small_net), "--styles", "normal", "--levels", "L2", "--workers", "1", "--json"]
+    one = json.loads(runner.invoke(app, base).stdout)
+    seven = json.loads(runner.invoke(app, [*base, "--seed", "7"]).stdout)
+    again = json.loads(runner.invoke(app, [*base, "--seed", "7"]).stdout)
+    assert seven["rows"] == again["rows"]
+    assert seven["rows"] != one["rows"]
