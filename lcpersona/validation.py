@@ -41,6 +41,14 @@ def check_range(
         )
 
 
+def check_closed_ranges(
+    owner: str, obj: object, ranges: tuple[tuple[str, float, float], ...], error: type[Exception]
+) -> None:
+    """:func:`check_range` on each attribute ``name`` of ``obj`` against the closed ``[low, high]``."""
+    for name, low, high in ranges:
+        check_range(owner, name, getattr(obj, name), low=low, high=high, low_open=False, high_open=False, error=error)
+
+
 def check_finite(owner: str, obj: object, names: tuple[str, ...], error: type[Exception]) -> None:
     """Raise ``error`` for the first attribute of ``obj`` in ``names`` that is not a finite number."""
     for name in names:

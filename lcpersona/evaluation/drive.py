@@ -19,6 +19,7 @@ in a curve ``max_abs_ay`` is what a passenger feels and ``max_abs_ay_lc`` what t
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,15 +29,19 @@ import numpy as np
 
 from lcpersona.errors import SimulationError
 from lcpersona.params import StyleParams
+from lcpersona.planning.path import path_horizon
 from lcpersona.sim.kpi import lane_change_events
+from lcpersona.sim.road import PolylineLine
 from lcpersona.sim.scenario import EgoSpec, Scenario
 from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
 from lcpersona.sim.sumo_bridge import SumoTraffic, TrafficDemand
 from lcpersona.sim.sumo_net import Route, default_network, load_route
-from lcpersona.validation import check_range
+from lcpersona.validation import check_closed_ranges
 
-__all__ = ["FOLLOWER_WINDOW", "DriveConfig", "DriveResult", "drive"]
+__all__ = ["EVENT_EXTRAS", "FOLLOWER_WINDOW", "DriveConfig", "DriveResult", "drive"]
 
+#: What a drive adds to each lane-change event's KPIs, in this order.
+EVENT_EXTRAS = ("max_abs_ay_lc", "E_ay_lc", "s_start", "x", "y", "min_ttc", "min_thw", "follower_decel")
 FOLLOWER_WINDOW = 3.0  # [s] after a change's end in which the follower's braking counts
 PATH_EVERY = 1.0  # [s] spacing of the ego path kept for the route map
 #: The ego starts at the first free place past this station [m]: the inflow enters at the route's
@@ -67,12 +72,17 @@ class DriveConfig:
     max_duration: float = 1800.0
 
     def __post_init__(self) -> None:
-        for name, lo, hi in (("start_speed", 0.0, 60.0), ("max_duration", 10.0, 36000.0)):
-            check_range("DriveConfig", name, getattr(self, name), low=lo, high=hi, low_open=False, high_open=False,
-                        error=SimulationError)  # fmt: skip
+        ranges = (("start_speed", 0.0, 60.0), ("max_duration", 10.0, 36000.0))
+        check_closed_ranges("DriveConfig", self, ranges, SimulationError)
 
     def route(self) -> Route:
-        return load_route(self.net or default_network(), self.start_edge, self.end_edge)
+        """The route (read once per process: every drive of an evaluation in a worker shares it)."""
+        return _route(self.net or default_network(), self.start_edge, self.end_edge)
+
+
+@functools.lru_cache(maxsize=4)
+def _route(net: Path, start: str | None, end: str | None) -> Route:
+    return load_route(net, start, end)
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,6 +118,8 @@ def drive(
             ego=EgoSpec(lane=0, s=s0, speed=cfg.start_speed, cruise=route.speed_limit), traffic=(),
             source=str(route.net_path),
         )  # fmt: skip
+        if isinstance(route.road.reference, PolylineLine):
+            route.road.reference.seek(s0)  # the route is shared by the drives of a process
         result = simulate(params, scenario, sim_cfg, traffic=traffic)
     tr = result.trace
     log = traffic.log.arrays()
@@ -133,7 +145,8 @@ def drive(
     s = tr["s"].to_numpy()
     travel = float(t[-1] - t[0])
     distance = float(s[-1] - s[0])
-    reached = bool(s[-1] >= route.road.length - result_horizon(result))
+    # simulate() stops once the planner's horizon reaches past the road's end (1 m slack)
+    reached = bool(s[-1] >= route.road.length - path_horizon(scenario.ego.cruise) - 1.0)
     step = max(round(PATH_EVERY / sim_cfg.control_dt), 1)
     run = {
         "n_lane_changes": len(events),
@@ -158,10 +171,3 @@ def drive(
         "wall_time": result.wall_time,
     }
     return DriveResult(rows, run, tr[["x", "y"]].to_numpy()[::step])
-
-
-def result_horizon(result: Any) -> float:
-    """How far before the road's end a drive stops: the planner's path horizon [m] (+1 m slack)."""
-    from lcpersona.planning.path import path_horizon
-
-    return float(path_horizon(result.scenario.ego.cruise)) + 1.0

@@ -18,10 +18,11 @@ import pandas as pd
 
 from lcpersona import __version__
 from lcpersona.errors import SimulationError
-from lcpersona.evaluation.drive import DriveConfig, drive
+from lcpersona.evaluation.drive import EVENT_EXTRAS, DriveConfig, drive
 from lcpersona.files import atomic_write_text
 from lcpersona.params import Level, Style, StyleParams, StyleTable
 from lcpersona.runners import TaskRunner
+from lcpersona.sim.kpi import LaneChangeEvent
 from lcpersona.sim.sumo_net import Route
 
 __all__ = ["Evaluation", "evaluate_table", "run_drive"]
@@ -54,10 +55,9 @@ class Evaluation:
     pending: dict[int, str] = field(default_factory=dict)
 
 
-EVENT_COLUMNS = ("style", "level", "seed", "event", "t_start", "t_end", "from_lane", "to_lane", "T_lc", "max_abs_ax",
-                 "E_ax", "max_abs_ay", "E_ay", "max_abs_dsw", "E_dsw", "max_abs_r", "E_r", "max_abs_ay_lc", "E_ay_lc",
-                 "s_start", "x", "y",
-                 "min_ttc", "min_thw", "follower_decel")  # fmt: skip
+#: events.parquet's columns: the drive's keys, the event's fields (lcpersona.sim.kpi), then drive.py's own
+EVENT_COLUMNS = ("style", "level", "seed", "event", *(f.name for f in dataclasses.fields(LaneChangeEvent)),
+                 *EVENT_EXTRAS)  # fmt: skip
 
 
 def evaluate_table(

@@ -152,6 +152,10 @@ class PolylineLine:
                 ys.append(y)
         return cls(xs, ys)
 
+    def seek(self, s: float) -> None:
+        """Start the next :meth:`to_sl` search at station ``s`` (a new car on a shared line)."""
+        self._hint = min(max(int(s / POLYLINE_DS), 0), self._segments - 1)
+
     def _locate(self, s: float) -> tuple[int, float]:
         """Segment index and the station inside it (negative / beyond its end off the line's ends)."""
         i = min(max(int(s / POLYLINE_DS), 0), self._segments - 1)

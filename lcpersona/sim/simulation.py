@@ -20,7 +20,7 @@ from lcpersona.sim.scenario import DEFAULT_SCENARIO, Scenario
 from lcpersona.sim.single_track import BMW_320I, BMW_320I_VEHICLE, ChassisParams, DynamicSingleTrack, DynamicState
 from lcpersona.sim.traffic import EgoPose, ScenarioTraffic, TrafficModel
 from lcpersona.sim.vehicle import BicycleState, KinematicBicycle
-from lcpersona.validation import check_range
+from lcpersona.validation import check_closed_ranges
 from lcpersona.vehicle import DEFAULT_VEHICLE, VehicleParams
 
 __all__ = ["SimConfig", "SimResult", "VehicleModel", "simulate"]
@@ -87,10 +87,13 @@ class SimConfig:
         return BMW_320I_VEHICLE if self.model is VehicleModel.DYNAMIC else DEFAULT_VEHICLE
 
     def __post_init__(self) -> None:
-        for name, lo, hi in (("control_dt", 1e-4, 0.1), ("plan_period", 1e-3, 1.0), ("done_gap", 0.0, 1e4),
-                             ("done_hold", 0.0, 600.0)):  # fmt: skip
-            check_range("SimConfig", name, getattr(self, name), low=lo, high=hi, low_open=False, high_open=False,
-                        error=SimulationError)  # fmt: skip
+        ranges = (
+            ("control_dt", 1e-4, 0.1),
+            ("plan_period", 1e-3, 1.0),
+            ("done_gap", 0.0, 1e4),
+            ("done_hold", 0.0, 600.0),
+        )
+        check_closed_ranges("SimConfig", self, ranges, SimulationError)
         if not isinstance(self.model, VehicleModel):
             object.__setattr__(self, "model", VehicleModel.parse(self.model))
         if self.plan_period < self.control_dt:

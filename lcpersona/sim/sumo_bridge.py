@@ -35,7 +35,7 @@ from lcpersona.errors import TrafficError
 from lcpersona.sim.road import PolylineLine
 from lcpersona.sim.sumo_net import Route
 from lcpersona.sim.traffic import EgoPose, VehicleSnapshot
-from lcpersona.validation import check_range
+from lcpersona.validation import check_closed_ranges
 from lcpersona.vehicle import VehicleParams
 
 __all__ = ["EGO_ID", "SumoTraffic", "TrafficDemand", "boxes_overlap", "load_libsumo"]
@@ -86,9 +86,7 @@ class TrafficDemand:
     car_speed_sd: float = 0.10
 
     def __post_init__(self) -> None:
-        for name, lo, hi in _DEMAND_RANGES:
-            check_range("TrafficDemand", name, getattr(self, name), low=lo, high=hi, low_open=False,
-                        high_open=False, error=TrafficError)  # fmt: skip
+        check_closed_ranges("TrafficDemand", self, _DEMAND_RANGES, TrafficError)
 
 
 def _vtypes(ego: VehicleParams, sd: float) -> str:

@@ -414,7 +414,7 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
         raise NetworkError(f"the route's lanes are {width:.2f} m wide; lcpersona drives lanes of 2.5-6.0 m.")
     ref = PolylineLine([p[0] for p in pts], [p[1] for p in pts])
     edge_starts = tuple(round(ref.to_sl(x, y)[0], 3) if k else 0.0 for k, (x, y) in enumerate(starts_xy))
-    ref._hint = 0
+    ref.seek(0.0)
     distinct = len(set(limits)) > 1
     road = Road(
         n_lanes=n_through, lane_width=width, length=ref.length, reference=ref,
