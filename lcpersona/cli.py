@@ -74,14 +74,54 @@ def command(fn: F) -> F:
 @command
 def presets(
     table: Annotated[str | None, typer.Option(help="A style table file (.json or .csv); default: the paper's.")] = None,
+    intensity: Annotated[
+        bool, typer.Option("--intensity", help="Print the intensity dial's parameter curve (X = 0, 0.1, ..., 1).")
+    ] = False,
+    dial: Annotated[
+        str, typer.Option(help="With --intensity: derived (default) or an intensity_dial.json.")
+    ] = "derived",
+    styles: Annotated[str | None, typer.Option(help="With --intensity: comma-separated styles (default: all).")] = None,
+    out: Annotated[str | None, typer.Option(help="With --intensity: write intensity_curve.csv and .png here.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the table as JSON.")] = False,
 ) -> None:
-    """Print a style table (the paper's 9 presets by default)."""
+    """Print a style table (the paper's 9 presets by default), or with --intensity the continuous
+    intensity dial: the 12 parameters of each style against X in [0, 1]."""
     from lcpersona.demo import format_table
-    from lcpersona.params import PAPER_TABLE, StyleTable
+    from lcpersona.params import PAPER_TABLE, Style, StyleTable
 
-    t = StyleTable.load(table) if table else PAPER_TABLE
-    typer.echo(t.to_json() if as_json else format_table(t))
+    if not intensity:
+        for name, value in (("--out", out), ("--styles", styles)):
+            if value is not None:
+                raise _fail(f"{name} needs --intensity (it belongs to the intensity curve).")
+        t = StyleTable.load(table) if table else PAPER_TABLE
+        typer.echo(t.to_json() if as_json else format_table(t))
+        return
+    if table is not None:
+        raise _fail("--table and --intensity exclude each other: the curve comes from the intensity dial (--dial).")
+    import pandas as pd
+
+    from lcpersona.files import atomic_write_text, prepare_output_dir
+    from lcpersona.intensity import CURVE_POINTS, IntensityDial, plot_curve
+    from lcpersona.params import PARAM_NAMES
+
+    d = IntensityDial.load(dial)
+    chosen = _names(styles, Style.parse, tuple(Style))
+    records = [{"style": st.value, **rec} for st in chosen for rec in d.curve(st, CURVE_POINTS)]
+    out_dir = prepare_output_dir(out, what="output folder") if out else None
+    if out_dir is not None:
+        atomic_write_text(out_dir / "intensity_curve.csv", pd.DataFrame(records).to_csv(index=False))
+        plot_curve(d, out_dir / "intensity_curve.png", styles=chosen)
+    if as_json:
+        typer.echo(json.dumps({"dial": d.source, "curve": records, "out": str(out_dir) if out_dir else None}))
+        return
+    for st in chosen:
+        typer.echo(f"{st.value} (dial {d.source}, {d.n_samples[st]} samples; L1 = 0.2, L2 = 0.5, L3 = 0.8)")
+        typer.echo("    X  " + " ".join(f"{n:>9}" for n in PARAM_NAMES))
+        for rec in records:
+            if rec["style"] == st.value:
+                typer.echo(f"  {rec['intensity']:.1f}  " + " ".join(f"{rec[n]:>9.4g}" for n in PARAM_NAMES))
+    if out_dir is not None:
+        typer.echo(f"curve written to {out_dir}/ (intensity_curve.csv, intensity_curve.png)")
 
 
 @command
@@ -142,14 +182,22 @@ def demo() -> None:
         typer.echo(_format_plan(res))
         typer.echo("")
     typer.echo("A command in, a lane change out (lcpersona drive --command ..., embedded interpreter):")
-    drive(style="normal", level="L2", table=None, params=None, scenario=None, out="demo-out", as_json=False,
-          command_text="I'm late for my flight", backend="embedded", model=None, base_url=None)  # fmt: skip
+    drive(style="normal", level="L2", intensity=None, dial="derived", table=None, params=None, scenario=None,
+          out="demo-out", as_json=False, command_text="I'm late for my flight", backend="embedded", model=None,
+          base_url=None)  # fmt: skip
 
 
 @command
 def drive(
     style: Annotated[str, typer.Option(help="aggressive, normal or conservative.")] = "normal",
-    level: Annotated[str, typer.Option(help="L1, L2 or L3.")] = "L2",
+    level: Annotated[str | None, typer.Option(help="L1, L2 (default) or L3.")] = None,
+    intensity: Annotated[
+        float | None,
+        typer.Option(min=0.0, max=1.0, callback=finite, help="Continuous intensity X in [0, 1] (instead of --level)."),
+    ] = None,
+    dial: Annotated[
+        str, typer.Option(help="With --intensity: derived (default) or an intensity_dial.json.")
+    ] = "derived",
     table: Annotated[
         str | None, typer.Option(help="paper (default), derived, or a style table file (.json/.csv).")
     ] = None,
@@ -195,17 +243,34 @@ def drive(
         # the interpreter's levels follow L3 = strongest, as the derived table does (the paper's
         # printed table orders its aggressive rows the other way)
         table = table or "derived"
-    st, lv = Style.parse(style), Level.parse(level)
-    p = StyleParams.load(params) if params else (StyleTable.load(table) if table else PAPER_TABLE)[st, lv]
+    st = Style.parse(style)
+    chosen_level = Level.parse(level or "L2")
+    lv: Level | None = chosen_level
+    if intensity is not None:
+        for name, value in (("--level", level if command_text is None else None), ("--table", table),
+                            ("--params", params)):  # fmt: skip
+            if value is not None:
+                raise _fail(
+                    f"--intensity and {name} exclude each other: the intensity dial (--dial) gives the parameters."
+                )
+        from lcpersona.intensity import IntensityDial
+
+        p = IntensityDial.load(dial).params(st, intensity)
+        lv = None
+    else:
+        p = StyleParams.load(params) if params else (StyleTable.load(table) if table else PAPER_TABLE)[st, chosen_level]
     sc = load_scenario(scenario) if scenario else DEFAULT_SCENARIO
     out_dir = prepare_output_dir(out, what="output folder") if out else None
     result = simulate(p, sc, config)
     rep = evaluate(result)
     summary = {k: (None if v != v else round(v, 4)) for k, v in rep.summary.items()}
+    label = lv.value if lv is not None else f"X={intensity:g}"
     data = {
         "style": st.value,
-        "level": lv.value,
-        "table": (table or "paper") if not params else None,
+        "level": lv.value if lv is not None else None,
+        "intensity": intensity,
+        "table": (table or "paper") if not params and intensity is None else None,
+        "dial": dial if intensity is not None else None,
         "params": p.to_dict(),
         "scenario": sc.name,
         "vehicle": config.model.value,
@@ -226,7 +291,7 @@ def drive(
 
         data["out"] = str(out_dir)
         atomic_write_text(out_dir / "trace.csv", result.trace.to_csv(index=False))
-        plot_run(result, rep, out_dir / "figure.png", title=f"{st.value} {lv.value} on {sc.name}")
+        plot_run(result, rep, out_dir / "figure.png", title=f"{st.value} {label} on {sc.name}")
         atomic_write_text(out_dir / "summary.json", json.dumps(data, indent=2))  # last: the run is complete
     if as_json:
         typer.echo(json.dumps(data))
@@ -238,7 +303,7 @@ def drive(
         )
         if interpretation.fallback_from:
             typer.echo(f"  (fell back from {interpretation.fallback_from}: {interpretation.error})")
-    typer.echo(f"{st.value} {lv.value} on '{sc.name}': {'valid' if rep.valid else 'INVALID: ' + rep.invalid_reason}")
+    typer.echo(f"{st.value} {label} on '{sc.name}': {'valid' if rep.valid else 'INVALID: ' + rep.invalid_reason}")
     typer.echo(f"  {len(rep.events)} lane changes; run {result.wall_time:.2f} s wall ({result.qp_time:.2f} s in OSQP)")
     for e in rep.events:
         typer.echo(

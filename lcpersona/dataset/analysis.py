@@ -23,7 +23,9 @@
    of T_lc (shorter), max|a_y| and E_ay (larger): so the table is ordered in every KPI by
    construction, and each row is still a typical member of its band. ``"paper"`` takes the samples
    nearest to the targets, whatever their KPIs;
-9. a :class:`StyleTable` (style, level, 12 parameters, their KPIs, S and D).
+9. a :class:`StyleTable` (style, level, 12 parameters, their KPIs, S and D);
+10. the continuous intensity dial (:func:`lcpersona.intensity.fit_dial`): per style, one line per
+    parameter against the rank of the intensity.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import numpy as np
 import pandas as pd
 
 from lcpersona.errors import DatasetError
+from lcpersona.intensity import IntensityDial, fit_dial
 from lcpersona.params import PARAM_NAMES, Level, Style, StyleParams, StyleTable
 from lcpersona.sim.kpi import KPI_NAMES
 
@@ -72,6 +75,7 @@ class StyleAnalysis:
             "normal-conservative", "aggressive-conservative".
         table: the derived style table (L3 = strongest).
         centers: cluster centres in the weighted standardised space, by style.
+        dial: the continuous intensity dial fitted to the samples.
     """
 
     samples: pd.DataFrame
@@ -80,6 +84,7 @@ class StyleAnalysis:
     table: StyleTable
     centers: dict[str, list[float]]
     inertia: float
+    dial: IntensityDial
 
 
 def analyse(
@@ -149,7 +154,8 @@ def analyse(
     )
     table = StyleTable(rows, name="derived", kpis=kpis, level_rule=rule)
     centers = {name_of[int(c)]: [float(v) for v in km.cluster_centers_[c]] for c in range(3)}
-    return StyleAnalysis(valid, counts, p_values, table, centers, float(km.inertia_))
+    dial = fit_dial(valid, source="sweep")
+    return StyleAnalysis(valid, counts, p_values, table, centers, float(km.inertia_), dial)
 
 
 Pick = dict[tuple[Style, Level], Any]

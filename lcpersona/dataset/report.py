@@ -42,7 +42,8 @@ def summarise(frame: pd.DataFrame, analysis: StyleAnalysis | None, out: Path) ->
 
 
 def write_outputs(frame: pd.DataFrame, analysis: StyleAnalysis | None, out: str | Path) -> dict[str, Any]:
-    """Write samples.csv/.parquet, style_table.json/.csv, summary.json/.txt and figures; return the summary."""
+    """Write samples.csv/.parquet, style_table.json/.csv, intensity_dial.json, summary.json/.txt and figures;
+    return the summary."""
     d = prepare_output_dir(out, what="sweep output folder")
     for stale in ("summary.json", "summary.txt"):  # written last again below
         (d / stale).unlink(missing_ok=True)
@@ -59,6 +60,7 @@ def write_outputs(frame: pd.DataFrame, analysis: StyleAnalysis | None, out: str 
     if analysis is not None:
         analysis.table.save(d / "style_table.json")
         analysis.table.save(d / "style_table.csv")
+        analysis.dial.save(d / "intensity_dial.json")
         _figure(analysis.samples, d / "distributions.png")
     # the summary last: its presence says every other output of this run is complete
     atomic_write_text(d / "summary.txt", _text(summary))

@@ -8,6 +8,7 @@ Every scenario is an ordinary motorway situation (shipped YAML files, ``drive --
   the gap opens, then an overtake;
 - ``recovery``: following at 80 km/h, overtaking and recovering the 126 km/h cruise speed.
 
+``wide_weave`` (the weave at TTC 9 s, room for slow changes) is shipped for the intensity dial.
 The situations the planner must merely survive (``above_limit``, ``blocked_stopped_car``,
 ``slow_stopped_car``) are shipped too, but are not part of the suite: their outcome is the
 fallback, not a style.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from itertools import pairwise
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -51,6 +52,21 @@ def test_clusters_are_found_and_named_by_lane_change_time() -> None:
     assert a.counts == {"aggressive": 40, "normal": 60, "conservative": 50}
     assert len(a.samples) == 150  # the invalid row is left out
     assert a.p_values["aggressive-normal"] < 1e-10 and a.p_values["normal-conservative"] < 1e-10
+    # every group holds one parameter set, so the intensity dial has nothing to move: flat at it
+    for st in Style:
+        assert a.dial.params(st, 0.1) == a.dial.params(st, 0.9) == PAPER_TABLE[(st, Level.L2)]
+
+
+def test_sweep_outputs_carry_the_intensity_dial(tmp_path: Path) -> None:
+    from lcpersona.dataset.report import write_outputs
+    from lcpersona.intensity import IntensityDial
+
+    frame = synthetic()
+    a = analyse(frame)
+    write_outputs(frame, a, tmp_path)
+    dial = IntensityDial.load(tmp_path / "intensity_dial.json")
+    assert dial.source == str(tmp_path / "intensity_dial.json")
+    assert dial.params("normal", 0.5) == a.dial.params("normal", 0.5) == PAPER_TABLE[(Style.NORMAL, Level.L2)]
 
 
 def test_paper_rule_levels_rise_in_s_and_the_table_loads() -> None:
