@@ -226,7 +226,6 @@ def drive(
     --table (default then: the derived table, whose levels follow L3 = strongest like the
     interpreter's)."""
     from lcpersona.files import prepare_output_dir
-    from lcpersona.params import PAPER_TABLE, Level, Style, StyleParams, StyleTable
     from lcpersona.sim.kpi import evaluate
     from lcpersona.sim.scenario import DEFAULT_SCENARIO, load_scenario
     from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
@@ -239,38 +238,27 @@ def drive(
             interpretation = clf.classify(command_text)
         finally:
             _close(clf)
-        style, level = interpretation.style, interpretation.level
-        # the interpreter's levels follow L3 = strongest, as the derived table does (the paper's
-        # printed table orders its aggressive rows the other way)
-        table = table or "derived"
-    st = Style.parse(style)
-    chosen_level = Level.parse(level or "L2")
-    lv: Level | None = chosen_level
-    if intensity is not None:
-        for name, value in (("--level", level if command_text is None else None), ("--table", table),
-                            ("--params", params)):  # fmt: skip
-            if value is not None:
-                raise _fail(
-                    f"--intensity and {name} exclude each other: the intensity dial (--dial) gives the parameters."
-                )
-        from lcpersona.intensity import IntensityDial
+        style = interpretation.style
+        if intensity is None:  # with --intensity the dial sets how strongly the style is expressed
+            # the interpreter's levels follow L3 = strongest, as the derived table does (the paper's
+            # printed table orders its aggressive rows the other way)
+            level, table = interpretation.level, table or "derived"
+    from lcpersona.intensity import select_params
 
-        p = IntensityDial.load(dial).params(st, intensity)
-        lv = None
-    else:
-        p = StyleParams.load(params) if params else (StyleTable.load(table) if table else PAPER_TABLE)[st, chosen_level]
+    sel = select_params(style, level=level, intensity=intensity, table=table, dial=dial, params_file=params)
+    st, lv, p = sel.style, sel.level, sel.params
     sc = load_scenario(scenario) if scenario else DEFAULT_SCENARIO
     out_dir = prepare_output_dir(out, what="output folder") if out else None
     result = simulate(p, sc, config)
     rep = evaluate(result)
     summary = {k: (None if v != v else round(v, 4)) for k, v in rep.summary.items()}
-    label = lv.value if lv is not None else f"X={intensity:g}"
+    label = lv.value if lv is not None else f"X={sel.intensity:g}"
     data = {
         "style": st.value,
         "level": lv.value if lv is not None else None,
-        "intensity": intensity,
-        "table": (table or "paper") if not params and intensity is None else None,
-        "dial": dial if intensity is not None else None,
+        "intensity": sel.intensity,
+        "table": sel.table,
+        "dial": sel.dial,
         "params": p.to_dict(),
         "scenario": sc.name,
         "vehicle": config.model.value,
@@ -783,6 +771,64 @@ def rag_export(out: Annotated[str, typer.Option(help="Output .jsonl")] = "rag_da
     items = load_rag_dataset()
     atomic_write_text(out, "\n".join(json.dumps(c.as_dict()) for c in items) + "\n")
     typer.echo(f"{len(items)} commands -> {out}")
+
+
+export_app = typer.Typer(no_args_is_help=True, help="Write a parameter set for another planner (apollo).")
+import_app = typer.Typer(no_args_is_help=True, help="Read a parameter set from another planner's files (apollo).")
+app.add_typer(export_app, name="export")
+app.add_typer(import_app, name="import")
+
+
+@export_app.command("apollo")
+@guarded
+def export_apollo(
+    out: Annotated[str, typer.Option(help="Output folder (Apollo's source tree layout).")],
+    style: Annotated[str, typer.Option(help="aggressive, normal or conservative.")] = "normal",
+    level: Annotated[str | None, typer.Option(help="L1, L2 (default) or L3.")] = None,
+    intensity: Annotated[
+        float | None,
+        typer.Option(min=0.0, max=1.0, callback=finite, help="Continuous intensity X in [0, 1] (instead of --level)."),
+    ] = None,
+    dial: Annotated[
+        str, typer.Option(help="With --intensity: derived (default) or an intensity_dial.json.")
+    ] = "derived",
+    table: Annotated[str | None, typer.Option(help="paper (default), derived, or a style table file.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Write a parameter set as Apollo 9.0's configuration files: the piecewise-jerk speed and
+    lane-change path task configs (protobuf text) and the acceleration-bound gflags."""
+    from lcpersona.intensity import select_params
+    from lcpersona.interop.apollo import APOLLO_VERSION
+    from lcpersona.interop.apollo import export_apollo as write
+
+    sel = select_params(style, level=level, intensity=intensity, table=table, dial=dial)
+    files = write(sel.params, out, label=sel.label)
+    data = {"apollo_version": APOLLO_VERSION, "label": sel.label, "params": sel.params.to_dict(),
+            "files": [str(f) for f in files]}  # fmt: skip
+    if as_json:
+        typer.echo(json.dumps(data))
+        return
+    typer.echo(f"{sel.label} -> Apollo {APOLLO_VERSION} config under {out}/:")
+    for f in files:
+        typer.echo(f"  {f}")
+
+
+@import_app.command("apollo")
+@guarded
+def import_apollo(
+    directory: Annotated[str, typer.Argument(help="An Apollo tree (as export apollo writes it, or a checkout).")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Read the 12 parameters back from Apollo's configuration files."""
+    from lcpersona.interop.apollo import import_apollo as read
+
+    cfg = read(directory)
+    if as_json:
+        typer.echo(json.dumps(cfg.as_dict()))
+        return
+    typer.echo(f"{directory}: {cfg.label or 'Apollo configuration'}")
+    for name, value in cfg.params.to_dict().items():
+        typer.echo(f"  {name:<10} {value:g}")
 
 
 def _agent(spec: str, timeout: float) -> Any:

@@ -15,6 +15,8 @@
      +-- RagError                              RAG dataset, embedder, index, prompt problems
      |    +-- LLMError                         an LLM backend failed (carries backend and cause)
      +-- OutputError                           an output file or folder could not be written
+     +-- InteropError (also a ValueError)      an Apollo or CommonRoad file could not be converted
+     +-- ProfileError (also a ValueError)      a passenger profile could not be read or updated
 
 The CLI turns every ``LcPersonaError`` into a one-line message and a non-zero exit code.
 """
@@ -23,12 +25,14 @@ from __future__ import annotations
 
 __all__ = [
     "DatasetError",
+    "InteropError",
     "LLMError",
     "LcPersonaError",
     "NetworkError",
     "OutputError",
     "ParameterError",
     "PlanningError",
+    "ProfileError",
     "RagError",
     "ScenarioError",
     "SimulationError",
@@ -93,3 +97,11 @@ class LLMError(RagError):
 
 class OutputError(LcPersonaError):
     """An output (file, folder, cache) could not be written; nothing half-written is left."""
+
+
+class InteropError(LcPersonaError, ValueError):
+    """An Apollo or CommonRoad file could not be written, read or converted."""
+
+
+class ProfileError(LcPersonaError, ValueError):
+    """A passenger profile could not be read, written or updated."""

@@ -1,0 +1,234 @@
+"""Apollo export and import: a parameter set as the Apollo configuration files it belongs to.
+
+Apollo 9.0 (the plugin layout of ``modules/planning/tasks``) reads the 12 parameters from three files:
+
+==========================================================================  ==============================
+file (relative to the Apollo source root)                                  lcpersona parameters
+==========================================================================  ==============================
+``modules/planning/tasks/piecewise_jerk_speed/conf/default_conf.pb.txt``   w_s ``ref_s_weight``, w_v
+                                                                            ``ref_v_weight``, w_a
+                                                                            ``acc_weight``, w_j ``jerk_weight``
+``modules/planning/tasks/lane_change_path/conf/default_conf.pb.txt``       delta_adc ``extend_adc_buffer``;
+                                                                            ``path_optimizer_config``: w_l
+                                                                            ``l_weight``, w_dl ``dl_weight``,
+                                                                            w_ddl ``ddl_weight``, w_dddl
+                                                                            ``dddl_weight``, dl_max
+                                                                            ``lateral_derivative_bound_default``
+``modules/planning/planning_component/conf/planning.conf`` (gflags)        a_min
+                                                                            ``--longitudinal_acceleration_lower_bound``,
+                                                                            a_max
+                                                                            ``--longitudinal_acceleration_upper_bound``
+==========================================================================  ==============================
+
+The two ``.pb.txt`` files are protobuf text format of ``apollo.planning.PiecewiseJerkSpeedOptimizerConfig``
+and ``apollo.planning.LaneChangePathConfig``; lcpersona ships its own ``.proto`` definitions of them
+(``lcpersona/data/apollo/proto``, field names and numbers as Apollo's), and both export and import
+go through protobuf's text-format parser against them. Fields that are not among the 12 keep
+Apollo 9.0's shipped values (``path_reference_l_weight`` 100, the freeze times 3 s / 1 s,
+``kappa_penalty_weight`` 2000), each marked in the file.
+
+Note for Apollo users: Apollo 9.0's piecewise-jerk speed optimizer takes its acceleration box from
+the vehicle's ``vehicle_param`` (``max_acceleration`` / ``max_deceleration``); the gflags above
+bound the trajectory check. Set both to the exported values (docs/interop.md).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from lcpersona.errors import InteropError, ParameterError
+from lcpersona.params import PARAM_NAMES, StyleParams
+
+__all__ = [
+    "APOLLO_VERSION",
+    "LANE_CHANGE_PATH_CONF",
+    "PLANNING_CONF",
+    "SPEED_CONF",
+    "ApolloConfig",
+    "export_apollo",
+    "import_apollo",
+]
+
+APOLLO_VERSION = "9.0"
+SPEED_CONF = "modules/planning/tasks/piecewise_jerk_speed/conf/default_conf.pb.txt"
+LANE_CHANGE_PATH_CONF = "modules/planning/tasks/lane_change_path/conf/default_conf.pb.txt"
+PLANNING_CONF = "modules/planning/planning_component/conf/planning.conf"
+MANIFEST = "lcpersona_export.json"
+
+_SPEED_PROTO = "modules/planning/tasks/piecewise_jerk_speed/proto/piecewise_jerk_speed.proto"
+_PATH_PROTO = "modules/planning/tasks/lane_change_path/proto/lane_change_path.proto"
+_SPEED_MSG = "apollo.planning.PiecewiseJerkSpeedOptimizerConfig"
+_PATH_MSG = "apollo.planning.LaneChangePathConfig"
+
+#: lcpersona parameter -> field of PiecewiseJerkSpeedOptimizerConfig
+SPEED_FIELDS = {"w_s": "ref_s_weight", "w_v": "ref_v_weight", "w_a": "acc_weight", "w_j": "jerk_weight"}
+#: lcpersona parameter -> field of LaneChangePathConfig.path_optimizer_config
+PATH_FIELDS = {
+    "w_l": "l_weight",
+    "w_dl": "dl_weight",
+    "w_ddl": "ddl_weight",
+    "w_dddl": "dddl_weight",
+    "dl_max": "lateral_derivative_bound_default",
+}
+#: lcpersona parameter -> gflag of planning.conf
+FLAGS = {"a_min": "longitudinal_acceleration_lower_bound", "a_max": "longitudinal_acceleration_upper_bound"}
+#: Apollo 9.0's shipped values of the fields that are not personalised.
+APOLLO_SHIPPED = {
+    "path_reference_l_weight": 100.0,
+    "change_lane_success_freeze_time": 3.0,
+    "change_lane_fail_freeze_time": 1.0,
+    "kappa_penalty_weight": 2000.0,
+}
+
+
+@dataclass(frozen=True)
+class ApolloConfig:
+    """What :func:`import_apollo` read: the 12 parameters, the files, the export's label."""
+
+    params: StyleParams
+    files: dict[str, str]
+    label: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"params": self.params.to_dict(), "files": self.files, "label": self.label,
+                "apollo_version": APOLLO_VERSION}  # fmt: skip
+
+
+def _library() -> Any:
+    from lcpersona.interop.protofile import load_messages
+
+    root = resources.files("lcpersona") / "data" / "apollo" / "proto"
+    return load_messages(Path(str(root)), [_SPEED_PROTO, _PATH_PROTO])
+
+
+def _num(x: float) -> str:
+    return repr(float(x))
+
+
+def render(params: StyleParams, *, label: str = "") -> dict[str, str]:
+    """The three files' text, by path relative to the Apollo root."""
+    p = params.to_dict()
+    head = f"# lcpersona export for Apollo {APOLLO_VERSION}{': ' + label if label else ''}\n"
+    shipped = "  # Apollo 9.0's shipped value (not personalised)"
+    speed = head + "".join(f"{SPEED_FIELDS[n]}: {_num(p[n])}\n" for n in SPEED_FIELDS)
+    speed += f"kappa_penalty_weight: {_num(APOLLO_SHIPPED['kappa_penalty_weight'])}{shipped}\n"
+    path = head + f"extend_adc_buffer: {_num(p['delta_adc'])}\n"
+    path += f"change_lane_success_freeze_time: {_num(APOLLO_SHIPPED['change_lane_success_freeze_time'])}{shipped}\n"
+    path += f"change_lane_fail_freeze_time: {_num(APOLLO_SHIPPED['change_lane_fail_freeze_time'])}{shipped}\n"
+    path += "path_optimizer_config {\n"
+    path += "".join(f"  {PATH_FIELDS[n]}: {_num(p[n])}\n" for n in ("w_l", "w_dl", "w_ddl", "w_dddl"))
+    path += f"  path_reference_l_weight: {_num(APOLLO_SHIPPED['path_reference_l_weight'])}{shipped}\n"
+    path += f"  {PATH_FIELDS['dl_max']}: {_num(p['dl_max'])}\n}}\n"
+    flags = head + "# merge into Apollo's planning.conf (gflags flagfile; the last occurrence of a flag wins)\n"
+    flags += "".join(f"--{FLAGS[n]}={_num(p[n])}\n" for n in FLAGS)
+    return {SPEED_CONF: speed, LANE_CHANGE_PATH_CONF: path, PLANNING_CONF: flags}
+
+
+def export_apollo(params: StyleParams, out: str | Path, *, label: str = "") -> list[Path]:
+    """Write the parameter set as Apollo's configuration files under ``out`` (Apollo's tree);
+    every ``.pb.txt`` is parsed back against the ``.proto`` definitions before anything is
+    written. The manifest ``lcpersona_export.json`` comes last."""
+    from google.protobuf import text_format
+
+    from lcpersona.files import atomic_write_text, prepare_output_dir
+
+    texts = render(params, label=label)
+    lib = _library()
+    text_format.Parse(texts[SPEED_CONF], lib.message_class(_SPEED_MSG)())
+    text_format.Parse(texts[LANE_CHANGE_PATH_CONF], lib.message_class(_PATH_MSG)())
+    root = prepare_output_dir(out, what="Apollo export folder")
+    written = []
+    for rel, text in texts.items():
+        path = root / rel
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InteropError(f"{path.parent}: cannot create the folder ({exc.strerror or exc}).") from None
+        written.append(atomic_write_text(path, text))
+    manifest = {
+        "apollo_version": APOLLO_VERSION,
+        "label": label,
+        "files": sorted(texts),
+        "params": params.to_dict(),
+    }
+    written.append(atomic_write_text(root / MANIFEST, json.dumps(manifest, indent=2) + "\n"))
+    return written
+
+
+def _read(root: Path, rel: str) -> str:
+    from lcpersona.files import read_text
+
+    return read_text(root / rel, what="the Apollo config file", error=InteropError)
+
+
+def _parse_flags(text: str, where: Path) -> dict[str, str]:
+    flags: dict[str, str] = {}
+    for n, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        if not line.startswith("--"):
+            raise InteropError(f"{where} line {n}: not a gflags line (expected --name=value): {line[:60]!r}.")
+        name, sep, value = line[2:].partition("=")
+        flags[name] = value if sep else "true"
+    return flags
+
+
+def import_apollo(directory: str | Path) -> ApolloConfig:
+    """Read the 12 parameters back from an Apollo tree (the files :func:`export_apollo` writes,
+    or an Apollo checkout's own)."""
+    from google.protobuf import text_format
+
+    root = Path(directory)
+    if not root.is_dir():
+        raise InteropError(f"{root}: not a folder (expected an Apollo tree with {SPEED_CONF}).")
+    lib = _library()
+    values: dict[str, float] = {}
+    speed_msg = lib.message_class(_SPEED_MSG)()
+    path_msg = lib.message_class(_PATH_MSG)()
+    for rel, msg in ((SPEED_CONF, speed_msg), (LANE_CHANGE_PATH_CONF, path_msg)):
+        try:
+            text_format.Parse(_read(root, rel), msg)
+        except text_format.ParseError as exc:
+            raise InteropError(f"{root / rel}: not a valid {msg.DESCRIPTOR.name} ({exc}).") from None
+    for name, field in SPEED_FIELDS.items():
+        if not speed_msg.HasField(field):
+            raise InteropError(f"{root / SPEED_CONF}: missing field {field} (lcpersona's {name}).")
+        values[name] = float(getattr(speed_msg, field))
+    opt = path_msg.path_optimizer_config
+    for name, field in PATH_FIELDS.items():
+        if not (path_msg.HasField("path_optimizer_config") and opt.HasField(field)):
+            raise InteropError(
+                f"{root / LANE_CHANGE_PATH_CONF}: missing field path_optimizer_config.{field} (lcpersona's {name})."
+            )
+        values[name] = float(getattr(opt, field))
+    if not path_msg.HasField("extend_adc_buffer"):
+        raise InteropError(f"{root / LANE_CHANGE_PATH_CONF}: missing field extend_adc_buffer (lcpersona's delta_adc).")
+    values["delta_adc"] = float(path_msg.extend_adc_buffer)
+    flags = _parse_flags(_read(root, PLANNING_CONF), root / PLANNING_CONF)
+    for name, flag in FLAGS.items():
+        if flag not in flags:
+            raise InteropError(f"{root / PLANNING_CONF}: missing flag --{flag} (lcpersona's {name}).")
+        try:
+            values[name] = float(flags[flag])
+        except ValueError:
+            raise InteropError(f"{root / PLANNING_CONF}: --{flag}={flags[flag]!r} is not a number.") from None
+        if not math.isfinite(values[name]):
+            raise InteropError(f"{root / PLANNING_CONF}: --{flag}={flags[flag]!r} is not a finite number.")
+    try:
+        params = StyleParams.from_mapping(values, source=str(root))
+    except ParameterError as exc:
+        raise InteropError(f"{root}: {exc}") from None
+    label = ""
+    with contextlib.suppress(OSError, ValueError, AttributeError):  # optional: an Apollo checkout has none
+        label = str(json.loads((root / MANIFEST).read_text(encoding="utf-8")).get("label", ""))
+    files = {n: str(root / rel) for rel, names in (
+        (SPEED_CONF, SPEED_FIELDS), (LANE_CHANGE_PATH_CONF, {**PATH_FIELDS, "delta_adc": ""}), (PLANNING_CONF, FLAGS)
+    ) for n in names}  # fmt: skip
+    return ApolloConfig(params, {n: files[n] for n in PARAM_NAMES}, label)

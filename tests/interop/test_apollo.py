@@ -1,0 +1,193 @@
+"""Apollo export/import: the files parse with protobuf's text format against the project's .proto
+definitions, and import gives back exactly the exported parameters."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from google.protobuf import text_format
+from typer.testing import CliRunner
+
+from lcpersona.cli import app
+from lcpersona.errors import InteropError
+from lcpersona.intensity import derived_dial
+from lcpersona.interop.apollo import (
+    APOLLO_SHIPPED,
+    LANE_CHANGE_PATH_CONF,
+    PLANNING_CONF,
+    SPEED_CONF,
+    _library,
+    export_apollo,
+    import_apollo,
+)
+from lcpersona.interop.protofile import ProtoLibrary
+from lcpersona.params import PAPER_TABLE, derived_table
+
+runner = CliRunner()
+
+
+@pytest.mark.parametrize("table", [PAPER_TABLE, derived_table()], ids=["paper", "derived"])
+def test_every_row_round_trips_exactly(tmp_path: Path, table: object) -> None:
+    for i, key in enumerate(table):  # type: ignore[attr-defined]
+        params = table[key]  # type: ignore[index]
+        export_apollo(params, tmp_path / str(i), label=f"{key[0].value} {key[1].value}")
+        back = import_apollo(tmp_path / str(i))
+        assert back.params == params
+        assert back.label == f"{key[0].value} {key[1].value}"
+
+
+def test_the_files_are_apollo_messages_with_apollos_field_names(tmp_path: Path) -> None:
+    p = derived_dial().params("conservative", 0.37)  # values with many digits
+    export_apollo(p, tmp_path)
+    lib = _library()
+    speed = text_format.Parse((tmp_path / SPEED_CONF).read_text(), lib.message_class(
+        "apollo.planning.PiecewiseJerkSpeedOptimizerConfig")())  # fmt: skip
+    assert (speed.ref_s_weight, speed.ref_v_weight, speed.acc_weight, speed.jerk_weight) == (p.w_s, p.w_v, p.w_a, p.w_j)
+    assert speed.kappa_penalty_weight == APOLLO_SHIPPED["kappa_penalty_weight"]
+    assert speed.follow_distance_buffer == 8.0  # not written: the .proto default
+    path = text_format.Parse((tmp_path / LANE_CHANGE_PATH_CONF).read_text(),
+                             lib.message_class("apollo.planning.LaneChangePathConfig")())  # fmt: skip
+    opt = path.path_optimizer_config
+    assert (opt.l_weight, opt.dl_weight, opt.ddl_weight, opt.dddl_weight) == (p.w_l, p.w_dl, p.w_ddl, p.w_dddl)
+    assert opt.lateral_derivative_bound_default == p.dl_max and path.extend_adc_buffer == p.delta_adc
+    assert opt.path_reference_l_weight == 100.0 and opt.weight_end_state_l == 1000.0  # shipped / proto default
+    assert (path.change_lane_success_freeze_time, path.change_lane_fail_freeze_time) == (3.0, 1.0)
+    flags = (tmp_path / PLANNING_CONF).read_text().splitlines()
+    assert f"--longitudinal_acceleration_lower_bound={p.a_min!r}" in flags
+    assert f"--longitudinal_acceleration_upper_bound={p.a_max!r}" in flags
+    with pytest.raises(text_format.ParseError, match='has no field named "acc_wieght"'):
+        text_format.Parse("acc_wieght: 1.0", lib.message_class("apollo.planning.PiecewiseJerkSpeedOptimizerConfig")())
+
+
+def _tree(root: Path, speed: str, path: str, flags: str) -> Path:
+    for rel, text in ((SPEED_CONF, speed), (LANE_CHANGE_PATH_CONF, path), (PLANNING_CONF, flags)):
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text(text)
+    return root
+
+
+SPEED = "acc_weight: 1.0\njerk_weight: 3.0\nkappa_penalty_weight: 2000.0\nref_s_weight: 1.0\nref_v_weight: 100.0\n"
+PATH = (
+    "extend_adc_buffer: 0.5\nchange_lane_success_freeze_time: 3\npath_optimizer_config {\n  l_weight: 1.0\n"
+    "  dl_weight: 20.0\n  ddl_weight: 1000.0\n  dddl_weight: 50000.0\n  lateral_derivative_bound_default: 2.0\n}\n"
+)
+FLAGS = (
+    "--flagfile=modules/common/data/global_flagfile.txt\n--planning_upper_speed_limit=20.00\n# a comment\n"
+    "--nouse_multi_thread_to_add_obstacles\n--longitudinal_acceleration_lower_bound=-4.5\n"
+    "--longitudinal_acceleration_upper_bound=4.0\n--longitudinal_acceleration_lower_bound=-2.75\n"
+)
+
+
+def test_import_reads_an_apollo_style_tree_without_a_manifest(tmp_path: Path) -> None:
+    cfg = import_apollo(_tree(tmp_path, SPEED, PATH, FLAGS))
+    assert cfg.label == ""
+    assert cfg.params.to_dict() == {
+        "w_s": 1.0, "w_v": 100.0, "w_a": 1.0, "w_j": 3.0, "a_min": -2.75, "a_max": 4.0,  # last flag wins
+        "w_l": 1.0, "w_dl": 20.0, "w_ddl": 1000.0, "w_dddl": 50000.0, "delta_adc": 0.5, "dl_max": 2.0,
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("speed", "path", "flags", "message"),
+    [
+        (
+            SPEED.replace("jerk_weight", "jerk_wieght"),
+            PATH,
+            FLAGS,
+            r"piecewise_jerk_speed/conf/default_conf.pb.txt: not a valid PiecewiseJerkSpeedOptimizerConfig "
+            r"\(2:1 : Message type .* has no field named \"jerk_wieght\"\.\)",
+        ),
+        (SPEED.replace("ref_v_weight: 100.0\n", ""), PATH, FLAGS, r"missing field ref_v_weight \(lcpersona's w_v\)"),
+        (
+            SPEED,
+            PATH.replace("  dddl_weight: 50000.0\n", ""),
+            FLAGS,
+            r"missing field path_optimizer_config.dddl_weight \(lcpersona's w_dddl\)",
+        ),
+        (
+            SPEED,
+            PATH.replace("extend_adc_buffer: 0.5\n", ""),
+            FLAGS,
+            r"missing field extend_adc_buffer \(lcpersona's delta_adc\)",
+        ),
+        (
+            SPEED,
+            PATH,
+            "--longitudinal_acceleration_lower_bound=-3\n",
+            r"missing flag --longitudinal_acceleration_upper_bound \(lcpersona's a_max\)",
+        ),
+        (
+            SPEED,
+            PATH,
+            FLAGS + "--longitudinal_acceleration_upper_bound=fast\n",
+            r"--longitudinal_acceleration_upper_bound='fast' is not a number",
+        ),
+        (SPEED, PATH, FLAGS + "longitudinal_acceleration_upper_bound=3\n", r"line 8: not a gflags line"),
+        (
+            SPEED,
+            PATH,
+            FLAGS + "--longitudinal_acceleration_upper_bound=-1\n",
+            r"The 'a_max' parameter of StyleParams must be a float in the range \(0, inf\)",
+        ),
+    ],
+)
+def test_broken_trees_are_one_line_errors(tmp_path: Path, speed: str, path: str, flags: str, message: str) -> None:
+    with pytest.raises(InteropError, match=message) as info:
+        import_apollo(_tree(tmp_path, speed, path, flags))
+    assert "\n" not in str(info.value)
+
+
+def test_missing_file_is_named(tmp_path: Path) -> None:
+    _tree(tmp_path, SPEED, PATH, FLAGS)
+    (tmp_path / PLANNING_CONF).unlink()
+    with pytest.raises(InteropError, match=r"planning.conf: cannot read the Apollo config file \(No such file"):
+        import_apollo(tmp_path)
+
+
+def test_proto_reader_refuses_what_it_does_not_support(tmp_path: Path) -> None:
+    (tmp_path / "a.proto").write_text('syntax = "proto2";\npackage x;\nenum E { A = 0; }\n')
+    with pytest.raises(InteropError, match=r"a.proto: unsupported statement 'enum E \{'"):
+        ProtoLibrary(tmp_path).load("a.proto")
+    (tmp_path / "b.proto").write_text('syntax = "proto3";\nmessage M { double x = 1; }\n')
+    with pytest.raises(InteropError, match="only proto2 files are supported"):
+        ProtoLibrary(tmp_path).load("b.proto")
+    (tmp_path / "c.proto").write_text('syntax = "proto2";\nmessage M { optional double x = 1 }\n')
+    with pytest.raises(InteropError, match="a statement without ';'"):
+        ProtoLibrary(tmp_path).load("c.proto")
+    (tmp_path / "d.proto").write_text(
+        'syntax = "proto2";\npackage p;\nmessage M { optional double x = 1 [default = 2.5]; }\n'
+    )
+    lib = ProtoLibrary(tmp_path)
+    lib.load("d.proto")
+    assert lib.message_class("p.M")().x == 2.5
+
+
+def test_cli_export_then_import_gives_the_same_parameters(tmp_path: Path) -> None:
+    out = tmp_path / "apollo"
+    res = runner.invoke(
+        app, ["export", "apollo", "--style", "aggressive", "--intensity", "0.7", "--out", str(out), "--json"]
+    )
+    assert res.exit_code == 0, res.output
+    exported = json.loads(res.stdout)
+    assert exported["apollo_version"] == "9.0" and exported["label"] == "aggressive X=0.7 (dial derived)"
+    assert exported["params"] == derived_dial().params("aggressive", 0.7).to_dict()
+    res = runner.invoke(app, ["import", "apollo", str(out), "--json"])
+    assert res.exit_code == 0, res.output
+    back = json.loads(res.stdout)
+    assert back["params"] == exported["params"] and back["label"] == exported["label"]
+    res = runner.invoke(
+        app,
+        ["export", "apollo", "--style", "normal", "--level", "L3", "--table", "paper", "--out", str(tmp_path / "b")],
+    )
+    assert res.exit_code == 0
+    assert import_apollo(tmp_path / "b").params == PAPER_TABLE[("normal", "L3")]
+    res = runner.invoke(app, ["export", "apollo", "--intensity", "0.5", "--level", "L1", "--out", str(tmp_path / "c")])
+    assert res.exit_code == 2
+    assert res.stderr.strip() == (
+        "Error: --intensity and --level exclude each other: the intensity dial (--dial) gives the parameters."
+    )
+    assert not (tmp_path / "c").exists()
+    res = runner.invoke(app, ["import", "apollo", str(tmp_path / "nothing")])
+    assert res.exit_code == 2 and res.stderr.startswith(f"Error: {tmp_path / 'nothing'}: not a folder")
