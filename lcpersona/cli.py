@@ -205,7 +205,13 @@ def drive(
     scenario: Annotated[
         str | None, typer.Option(help="Scenario file (.yaml/.toml/.json); default: three-vehicle.")
     ] = None,
-    out: Annotated[str | None, typer.Option(help="Write trace.csv, summary.json and figure.png here.")] = None,
+    commonroad: Annotated[
+        str | None,
+        typer.Option(help="A CommonRoad scenario (.xml): its lanelets, recorded traffic and ego start."),
+    ] = None,
+    out: Annotated[
+        str | None, typer.Option(help="Write trace.csv, summary.json, figure.png (+ solution.xml) here.")
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     command_text: Annotated[
         str | None, typer.Option("--command", help="A passenger's command; its interpretation picks style and level.")
@@ -247,9 +253,20 @@ def drive(
 
     sel = select_params(style, level=level, intensity=intensity, table=table, dial=dial, params_file=params)
     st, lv, p = sel.style, sel.level, sel.params
-    sc = load_scenario(scenario) if scenario else DEFAULT_SCENARIO
+    if scenario is not None and commonroad is not None:
+        raise _fail("--scenario and --commonroad exclude each other: both give the road and the traffic.")
+    scene = traffic = None
+    if commonroad is not None:
+        from lcpersona.interop.commonroad import CommonRoadTraffic, load_commonroad
+
+        scene = load_commonroad(commonroad)
+        sc = scene.scenario
+        config = SimConfig(model=config.model, stop_when_done=False)  # the recording's length
+        traffic = CommonRoadTraffic(scene, config.vehicle_params)
+    else:
+        sc = load_scenario(scenario) if scenario else DEFAULT_SCENARIO
     out_dir = prepare_output_dir(out, what="output folder") if out else None
-    result = simulate(p, sc, config)
+    result = simulate(p, sc, config, traffic=traffic)
     rep = evaluate(result)
     summary = {k: (None if v != v else round(v, 4)) for k, v in rep.summary.items()}
     label = lv.value if lv is not None else f"X={sel.intensity:g}"
@@ -273,6 +290,21 @@ def drive(
         "wall_s": round(result.wall_time, 3),
         "qp_s": round(result.qp_time, 3),
     }
+    if scene is not None and traffic is not None:
+        from lcpersona.interop.commonroad import goal_reached
+
+        data["commonroad"] = {
+            "benchmark_id": str(scene.scenario_id),
+            "planning_problem": scene.planning_problem_id,
+            "route_lanelets": list(scene.route),
+            "obstacles": len(scene.tracks),
+            "collisions": [{"t": round(t, 2), "obstacle": name} for t, name in traffic.collisions],
+            "checked_steps": traffic.checked_steps,
+            "duration_s": round(sc.duration, 3),
+            "completed": bool(result.trace["t"].iloc[-1] >= sc.duration - 1e-6),
+            "goal_reached": goal_reached(scene, result.trace),
+            "plan_failures": result.plan_failures,
+        }
     if out_dir is not None:
         from lcpersona.files import atomic_write_text
         from lcpersona.sim.plot import plot_run
@@ -280,6 +312,10 @@ def drive(
         data["out"] = str(out_dir)
         atomic_write_text(out_dir / "trace.csv", result.trace.to_csv(index=False))
         plot_run(result, rep, out_dir / "figure.png", title=f"{st.value} {label} on {sc.name}")
+        if scene is not None:
+            from lcpersona.interop.commonroad import write_solution
+
+            data["solution"] = str(write_solution(scene, result.trace, out_dir / "solution.xml"))
         atomic_write_text(out_dir / "summary.json", json.dumps(data, indent=2))  # last: the run is complete
     if as_json:
         typer.echo(json.dumps(data))
@@ -292,6 +328,13 @@ def drive(
         if interpretation.fallback_from:
             typer.echo(f"  (fell back from {interpretation.fallback_from}: {interpretation.error})")
     typer.echo(f"{st.value} {label} on '{sc.name}': {'valid' if rep.valid else 'INVALID: ' + rep.invalid_reason}")
+    if "commonroad" in data:
+        cr: dict[str, Any] = data["commonroad"]  # type: ignore[assignment]
+        typer.echo(
+            f"  CommonRoad {cr['benchmark_id']}: {cr['obstacles']} obstacles, {len(cr['collisions'])} collisions "
+            f"({cr['checked_steps']} time steps checked), {'completed' if cr['completed'] else 'stopped early'}, "
+            f"goal {'reached' if cr['goal_reached'] else 'not reached'}"
+        )
     typer.echo(f"  {len(rep.events)} lane changes; run {result.wall_time:.2f} s wall ({result.qp_time:.2f} s in OSQP)")
     for e in rep.events:
         typer.echo(
@@ -304,7 +347,8 @@ def drive(
         f"mean E_ay {rep.summary['E_ay_mean']:.3f}; max tracking error {rep.tracking['max_lateral_error'] * 100:.1f} cm"
     )
     if out:
-        typer.echo(f"  trace, summary and figure written to {out}/ (trace.csv, summary.json, figure.png)")
+        extra = ", solution.xml" if scene is not None else ""
+        typer.echo(f"  trace, summary and figure written to {out}/ (trace.csv, summary.json, figure.png{extra})")
 
 
 @command

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from lcpersona.files import atomic_path
 from lcpersona.sim.kpi import RunReport
 from lcpersona.sim.simulation import SimResult
@@ -23,16 +25,27 @@ def plot_run(result: SimResult, report: RunReport, path: str | Path, *, title: s
     road = result.scenario.road
     fig, axes = plt.subplots(5, 1, figsize=(11, 12), gridspec_kw={"height_ratios": [1.4, 1, 1, 1, 1]})
     ax = axes[0]
-    x_max = float(tr["x"].max()) + 20
+    # in the road's Frenet frame (s along, l across), so curved roads read like straight ones
+    s_lo, s_hi = float(tr["s"].min()) - 20, float(tr["s"].max()) + 20
     for k in range(road.n_lanes + 1):
         y = -road.lane_width / 2 + k * road.lane_width
         style = "-" if k in (0, road.n_lanes) else "--"
-        ax.plot([0, x_max], [y, y], style, color="0.5", lw=1)
-    ax.plot(tr["x"], tr["y"], color="tab:red", lw=2, label="ego")
-    for name in result.traffic_sizes:
-        ax.plot(tr[f"X_{name}"], tr[f"Y_{name}"], lw=1.5, label=name)
-    ax.set_xlim(0, x_max)
-    ax.set_ylabel("y [m]")
+        ax.plot([s_lo, s_hi], [y, y], style, color="0.5", lw=1)
+    ax.plot(tr["s"], tr["l"], color="tab:red", lw=2, label="ego")
+    ref = road.reference
+    for name in [c[2:] for c in tr.columns if c.startswith("X_")]:
+        xs, ys = tr[f"X_{name}"].to_numpy(), tr[f"Y_{name}"].to_numpy()
+        ok = np.isfinite(xs) & np.isfinite(ys)
+        if not ok.any():
+            continue
+        if hasattr(ref, "to_sl_near"):
+            so, lo = ref.to_sl_near(xs[ok], ys[ok], float(tr["s"].iloc[0]), window=s_hi - s_lo + 500.0)
+        else:
+            so, lo = np.array([ref.to_sl(x, y) for x, y in zip(xs[ok], ys[ok], strict=True)]).T
+        ax.plot(so, lo, lw=1.5, label=name)
+    ax.set_xlim(s_lo, s_hi)
+    ax.set_xlabel("s [m] (along the road)")
+    ax.set_ylabel("l [m]")
     ax.legend(loc="upper right", ncol=4, fontsize=8)
     ax.set_title(title or "lcpersona drive")
     for ax, col, label in zip(

@@ -72,6 +72,9 @@ class EgoSpec:
     s: float
     speed: float  # [m/s]
     cruise: float  # [m/s]
+    #: start pose other than the lane centre along the road (a recorded initial state): rear-axle
+    #: world position (x, y) [m] and heading [rad]
+    pose: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True, kw_only=True)

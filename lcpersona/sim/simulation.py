@@ -168,6 +168,8 @@ def simulate(
     ego_l0 = road.lane_center(scenario.ego.lane)
     x0, y0 = road.reference.to_xy(scenario.ego.s, ego_l0)
     yaw0 = road.reference.heading(scenario.ego.s)
+    if scenario.ego.pose is not None:
+        x0, y0, yaw0 = scenario.ego.pose
     dynamic = cfg.model is VehicleModel.DYNAMIC
     state: BicycleState | DynamicState
     model: KinematicBicycle | DynamicSingleTrack

@@ -1,0 +1,480 @@
+"""CommonRoad scenarios (commonroad-io): the lanelet network as the road, the recorded obstacles
+as traffic, the planning problem's initial state as the ego's, and the ego's drive as a solution.
+
+- **Road.** The ego's lanelet (by its initial position) and its successors form the route; at each
+  route lanelet the same-direction lanes are counted from the leftmost; the route keeps the
+  leftmost ``n`` lanes that exist all along it (as lcpersona's SUMO import does), and the
+  reference line is the centre line of the rightmost of them, joined across the lanelets.
+  lcpersona's lanes are of one width: the mean spacing of the lane centres (the median over the
+  route), so every lane centre sits where CommonRoad's is, up to the lanes' width differences
+  (A9: lanes of 4.0 and 3 x 3.5 m, spacing 3.59 m, centres within 0.17 m). Speed limits: the
+  lanelets' ``MAX_SPEED`` signs (the route's lowest per lanelet), else the ego's initial speed.
+- **Traffic.** Every dynamic obstacle replays its recorded trajectory, linearly interpolated to
+  the control rate and projected into the road's Frenet frame; an obstacle exists from its
+  initial to its final time step (CommonRoad's semantics: no occupancy outside its prediction).
+  Uncertain recorded values (position sets, ``Interval`` orientations and speeds, as in the 2018b
+  benchmarks) are taken at their centre for perception.
+- **Collisions** are checked at every CommonRoad time step against each obstacle's occupancy: its
+  rectangle swept over the recorded position set and orientation interval (the convex hull of
+  the rectangle at the set's corners and the interval's ends), by shapely.
+- **Solution.** The ego's trajectory, sampled at the scenario's time steps, as a CommonRoad
+  solution file (kinematic single-track model, ``KSState``: rear-axle position, steering angle,
+  speed, yaw; vehicle type BMW 320i, cost function WX1) that commonroad-io's solution reader
+  reads back.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lcpersona.errors import InteropError
+from lcpersona.sim.road import PolylineLine, Road
+from lcpersona.sim.scenario import EgoSpec, Scenario
+from lcpersona.sim.traffic import EgoPose, VehicleSnapshot
+from lcpersona.vehicle import VehicleParams
+
+__all__ = [
+    "CommonRoadScene",
+    "CommonRoadTraffic",
+    "goal_reached",
+    "load_commonroad",
+    "solution_states",
+    "write_solution",
+]
+
+#: speed limit where the lanelets carry none and the ego is slower: the German motorway
+#: advisory speed [m/s]
+ADVISORY_SPEED = 130.0 / 3.6
+PERCEPTION_RADIUS = 250.0  # [m] ahead (and 100 m behind) of the ego, as in the SUMO bridge
+PERCEPTION_BEHIND = 100.0
+
+
+def _centre(value: Any) -> float:
+    """A float, or the centre of an ``Interval``."""
+    if hasattr(value, "start") and hasattr(value, "end"):
+        return 0.5 * (float(value.start) + float(value.end))
+    return float(value)
+
+
+def _range(value: Any) -> tuple[float, float]:
+    if hasattr(value, "start") and hasattr(value, "end"):
+        return float(value.start), float(value.end)
+    v = float(value)
+    return v, v
+
+
+def _point(position: Any) -> tuple[float, float]:
+    """An exact position, or the centre of a position set (rectangle, circle, polygon)."""
+    centre = getattr(position, "center", None)
+    if centre is not None:
+        if hasattr(centre, "x") and hasattr(centre, "y"):  # a shapely point
+            return float(centre.x), float(centre.y)
+        c = np.asarray(centre, dtype=float).ravel()
+        return float(c[0]), float(c[1])
+    p = np.asarray(position, dtype=float).ravel()
+    return float(p[0]), float(p[1])
+
+
+def _position_corners(position: Any) -> np.ndarray:
+    """The corners of a position set ((1, 2) for an exact position)."""
+    verts = getattr(position, "vertices", None)
+    if verts is not None:
+        return np.asarray(verts, dtype=float)[:, :2]
+    return np.asarray([_point(position)])
+
+
+@dataclass
+class _Track:
+    """One obstacle's recorded states: time [s], centre x, y [m], yaw [rad], speed [m/s], and per
+    state the corners of its position set and its orientation range (for the occupancy)."""
+
+    name: str
+    length: float
+    width: float
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    v: np.ndarray
+    corners: list[np.ndarray]
+    yaw_range: list[tuple[float, float]]
+
+    def at(self, t: float) -> tuple[float, float, float, float] | None:
+        """Interpolated (x, y, yaw, v), or None outside the recording."""
+        if t < self.t[0] - 1e-9 or t > self.t[-1] + 1e-9:
+            return None
+        if len(self.t) == 1:
+            return float(self.x[0]), float(self.y[0]), float(self.yaw[0]), float(self.v[0])
+        return (
+            float(np.interp(t, self.t, self.x)),
+            float(np.interp(t, self.t, self.y)),
+            float(np.interp(t, self.t, np.unwrap(self.yaw))),
+            float(np.interp(t, self.t, self.v)),
+        )
+
+    def occupancy(self, k: int) -> Any:
+        """The shapely polygon of the occupancy of recorded state ``k``."""
+        from shapely.geometry import MultiPoint
+
+        pts: list[tuple[float, float]] = []
+        for yaw in self.yaw_range[k]:
+            c, s = math.cos(yaw), math.sin(yaw)
+            for dx, dy in ((1, 1), (1, -1), (-1, -1), (-1, 1)):
+                ox = c * dx * self.length / 2 - s * dy * self.width / 2
+                oy = s * dx * self.length / 2 + c * dy * self.width / 2
+                pts.extend((px + ox, py + oy) for px, py in self.corners[k])
+        return MultiPoint(pts).convex_hull
+
+
+@dataclass
+class CommonRoadScene:
+    """A CommonRoad scenario made ready for :func:`lcpersona.sim.simulation.simulate`.
+
+    Attributes:
+        scenario: lcpersona's scenario (road, duration, ego start; its own traffic is empty).
+        tracks: the dynamic obstacles' recordings.
+        dt: CommonRoad's time step [s].
+        n_steps: the scenario's last time step (the goal's or the last obstacle's, the later).
+        route: the route's lanelet ids (the ego's lane), and ``reference``: the reference lanelets.
+        scenario_id: CommonRoad's scenario id; planning_problem_id: the problem the ego solves.
+    """
+
+    scenario: Scenario
+    tracks: list[_Track]
+    dt: float
+    n_steps: int
+    route: tuple[int, ...]
+    reference: tuple[int, ...]
+    scenario_id: Any
+    planning_problem_id: int
+    source: Path
+
+
+def _read(path: Path) -> tuple[Any, Any]:
+    if not path.is_file():
+        raise InteropError(f"{path}: no such CommonRoad file.")
+    from commonroad.common.file_reader import CommonRoadFileReader
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            opened: tuple[Any, Any] = CommonRoadFileReader(str(path)).open()
+            return opened
+    except Exception as exc:  # lxml / commonroad raise many kinds; one line for the user
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise InteropError(f"{path}: not a readable CommonRoad scenario ({first[:200]}).") from None
+
+
+def _lanes_left_to_right(net: Any, lanelet: Any) -> list[Any]:
+    """The same-direction lanes beside ``lanelet``, leftmost first."""
+    left = lanelet
+    while left.adj_left is not None and left.adj_left_same_direction:
+        left = net.find_lanelet_by_id(left.adj_left)
+    lanes = [left]
+    while lanes[-1].adj_right is not None and lanes[-1].adj_right_same_direction:
+        lanes.append(net.find_lanelet_by_id(lanes[-1].adj_right))
+    return lanes
+
+
+def _speed_limit(net: Any, lanelet: Any) -> float | None:
+    limits = []
+    for sign_id in lanelet.traffic_signs:
+        sign = net.find_traffic_sign_by_id(sign_id)
+        for el in getattr(sign, "traffic_sign_elements", []):
+            if getattr(el.traffic_sign_element_id, "name", "") == "MAX_SPEED" and el.additional_values:
+                try:
+                    limits.append(float(el.additional_values[0]))
+                except ValueError:
+                    continue
+    return min(limits) if limits else None
+
+
+def _route(net: Any, start: Any) -> list[Any]:
+    """The ego's lanelet and its successors (the one that stays in the same lane count when
+    there are several), to the end of the network."""
+    chain = [start]
+    seen = {start.lanelet_id}
+    while chain[-1].successor:
+        options = [net.find_lanelet_by_id(i) for i in chain[-1].successor if i not in seen]
+        if not options:
+            break
+        # prefer the successor with the most same-direction lanes beside it (the through road)
+        best = max(options, key=lambda ll: len(_lanes_left_to_right(net, ll)))
+        chain.append(best)
+        seen.add(best.lanelet_id)
+    return chain
+
+
+def load_commonroad(path: str | Path, *, planning_problem: int | None = None) -> CommonRoadScene:
+    """Read a CommonRoad scenario file and build the road, traffic and ego start from it."""
+    p = Path(path)
+    sc, pps = _read(p)
+    problems = pps.planning_problem_dict
+    if not problems:
+        raise InteropError(f"{p}: the scenario has no planning problem (no initial state for the ego).")
+    if planning_problem is None:
+        pid = sorted(problems)[0]
+    elif planning_problem in problems:
+        pid = planning_problem
+    else:
+        raise InteropError(
+            f"{p}: no planning problem {planning_problem}; it has {', '.join(map(str, sorted(problems)))}."
+        )
+    init = problems[pid].initial_state
+    net = sc.lanelet_network
+    x0, y0 = _point(init.position)
+    found = net.find_lanelet_by_position([np.array([x0, y0])])[0]
+    if not found:
+        raise InteropError(f"{p}: the ego's initial position ({x0:.1f}, {y0:.1f}) is on no lanelet.")
+    chain = _route(net, net.find_lanelet_by_id(found[0]))
+    lane_sets = [_lanes_left_to_right(net, ll) for ll in chain]
+    n_through = min(len(ls) for ls in lane_sets)
+    ego_pos = [ls.index(ll) for ls, ll in zip(lane_sets, chain, strict=True)]  # 0 = leftmost
+    if ego_pos[0] >= n_through:  # the ego starts on a lane the route does not keep (e.g. a ramp)
+        n_through = ego_pos[0] + 1
+        lane_sets = lane_sets[: next((i for i, ls in enumerate(lane_sets) if len(ls) < n_through), len(lane_sets))]
+        chain = chain[: len(lane_sets)]
+    refs = [ls[n_through - 1] for ls in lane_sets]
+    pts: list[np.ndarray] = []
+    widths: list[float] = []
+    limits: list[float | None] = []
+    for ll, lanes in zip(refs, lane_sets, strict=True):
+        cv = np.asarray(ll.center_vertices, dtype=float)
+        pts.append(cv if not pts else cv[1:] if np.hypot(*(cv[0] - pts[-1][-1])) < 0.5 else cv)
+        for lane in lanes[:n_through]:
+            widths.append(float(np.median(np.hypot(*(lane.left_vertices - lane.right_vertices).T))))
+        lane_limits = [v for v in (_speed_limit(net, lane) for lane in lanes[:n_through]) if v is not None]
+        limits.append(min(lane_limits) if lane_limits else None)
+    xy = np.vstack(pts)
+    ref = PolylineLine(xy[:, 0], xy[:, 1])
+    width = float(np.median(widths))
+    if n_through > 1:  # uniform lanes: the mean spacing of the lane centres (lanes of unequal width)
+        spans = []
+        for lanes in lane_sets:
+            cv = np.asarray(lanes[0].center_vertices, dtype=float)
+            mid = cv[len(cv) // 2]
+            spans.append(ref.to_sl(float(mid[0]), float(mid[1]))[1] / (n_through - 1))
+        width = float(np.median(spans))
+    starts: list[float] = []
+    for ll in refs:
+        cv = np.asarray(ll.center_vertices, dtype=float)
+        starts.append(max(0.0, ref.to_sl(float(cv[0, 0]), float(cv[0, 1]))[0]) if starts else 0.0)
+    v0 = _centre(init.velocity)
+    known = [v for v in limits if v is not None]
+    fill = min(known) if known else max(v0, ADVISORY_SPEED)
+    filled: list[float] = []
+    for v in limits:
+        filled.append(v if v is not None else (filled[-1] if filled else fill))
+    distinct = len(set(filled)) > 1
+    try:
+        road = Road(
+            n_lanes=n_through, lane_width=width, length=ref.length, reference=ref,
+            limit_s=tuple(starts) if distinct else (), limit_v=tuple(filled) if distinct else (),
+        )  # fmt: skip
+    except Exception as exc:
+        raise InteropError(f"{p}: the lanelets do not form a road lcpersona can drive ({exc}).") from None
+    # lcpersona's lanes count from the right: lane 0 = the rightmost through lane
+    ego_lane = n_through - 1 - ego_pos[0]
+    yaw0 = _centre(init.orientation)
+    s0, _ = ref.to_sl(x0, y0)
+    ref.seek(s0)
+    dt = float(sc.dt)
+    tracks = [_track(o, dt) for o in sc.dynamic_obstacles]
+    goal_end = 0
+    for st in problems[pid].goal.state_list:
+        ts = getattr(st, "time_step", None)
+        if ts is not None:
+            goal_end = max(goal_end, round(_range(ts)[1]))
+    last_obstacle = max((round(float(tr.t[-1]) / dt) for tr in tracks), default=0)
+    n_steps = max(goal_end, last_obstacle, 1)
+    cruise = max(filled[0], 1.0)
+    scenario = Scenario(
+        name=f"CommonRoad {sc.scenario_id}",
+        road=road,
+        speed_limit=max(filled),
+        duration=n_steps * dt,
+        ego=EgoSpec(lane=ego_lane, s=s0, speed=v0, cruise=cruise, pose=(x0, y0, yaw0)),
+        traffic=(),
+        source=str(p),
+    )
+    return CommonRoadScene(
+        scenario=scenario, tracks=tracks, dt=dt, n_steps=n_steps,
+        route=tuple(int(ll.lanelet_id) for ll in chain), reference=tuple(int(ll.lanelet_id) for ll in refs),
+        scenario_id=sc.scenario_id, planning_problem_id=int(pid), source=p,
+    )  # fmt: skip
+
+
+def _track(obstacle: Any, dt: float) -> _Track:
+    states = [obstacle.initial_state]
+    traj = getattr(obstacle.prediction, "trajectory", None)
+    if traj is not None:
+        states += [s for s in traj.state_list if s.time_step > obstacle.initial_state.time_step]
+    t = np.array([_centre(s.time_step) * dt for s in states])
+    xs, ys = zip(*(_point(s.position) for s in states), strict=True)
+    shape = obstacle.obstacle_shape
+    length = float(getattr(shape, "length", 2 * getattr(shape, "radius", 1.0)))
+    width = float(getattr(shape, "width", 2 * getattr(shape, "radius", 1.0)))
+    return _Track(
+        name=f"O{obstacle.obstacle_id}",
+        length=length,
+        width=width,
+        t=t,
+        x=np.array(xs),
+        y=np.array(ys),
+        yaw=np.array([_centre(s.orientation) for s in states]),
+        v=np.array([_centre(getattr(s, "velocity", 0.0) or 0.0) for s in states]),
+        corners=[_position_corners(s.position) for s in states],
+        yaw_range=[_range(s.orientation) for s in states],
+    )
+
+
+class CommonRoadTraffic:
+    """The recorded obstacles as a :class:`~lcpersona.sim.traffic.TrafficModel`, with the
+    occupancy collision check at every CommonRoad time step."""
+
+    def __init__(self, scene: CommonRoadScene, ego: VehicleParams) -> None:
+        self.scene = scene
+        self.road = scene.scenario.road
+        ref = self.road.reference
+        assert isinstance(ref, PolylineLine)  # load_commonroad builds one
+        self.ref = ref
+        self.ego = ego
+        self.center_offset = ego.wheel_base / 2
+        self.names = tuple(tr.name for tr in scene.tracks)
+        self.t = 0.0
+        self.collisions: list[tuple[float, str]] = []
+        self.checked_steps = 0
+        self._hit: set[str] = set()
+        self._last_l: dict[str, float] = {}
+        self._snaps: list[VehicleSnapshot] = []
+        ego0 = scene.scenario.ego
+        if ego0.pose is not None:  # time step 0: the planning problem's initial state
+            x, y, yaw = ego0.pose
+            self._check(0, EgoPose(0.0, x, y, yaw, ego0.speed, 0.0, ego0.s, 0.0))
+        self._perceive(ego0.s)
+
+    def _perceive(self, ego_s: float) -> None:
+        snaps = []
+        for tr in self.scene.tracks:
+            now = tr.at(self.t)
+            if now is None:
+                continue
+            x, y, yaw, v = now
+            s, l = self.ref.to_sl_near(np.array([x]), np.array([y]), ego_s, window=PERCEPTION_RADIUS + 100.0)
+            s_, l_ = float(s[0]), float(l[0])
+            if not (ego_s - PERCEPTION_BEHIND <= s_ <= ego_s + PERCEPTION_RADIUS):
+                continue
+            later = tr.at(min(self.t + self.scene.dt, float(tr.t[-1])))
+            dl = 0.0
+            if later is not None and tr.t[-1] - self.t > 1e-6:
+                _, l2 = self.ref.to_sl_near(np.array([later[0]]), np.array([later[1]]), ego_s, window=400.0)
+                dl = (float(l2[0]) - l_) / min(self.scene.dt, float(tr.t[-1]) - self.t)
+            v_along = v * math.cos(yaw - self.ref.heading(s_))
+            snaps.append(VehicleSnapshot(tr.name, s_, l_, v_along, tr.length, tr.width, dl if abs(dl) >= 0.3 else 0.0))
+        self._snaps = snaps
+
+    def snapshots(self) -> list[VehicleSnapshot]:
+        return self._snaps
+
+    def positions(self) -> list[tuple[float, float]]:
+        out = []
+        for tr in self.scene.tracks:
+            now = tr.at(self.t)
+            out.append((now[0], now[1]) if now is not None else (math.nan, math.nan))
+        return out
+
+    def step(self, dt: float, ego: EgoPose) -> None:
+        self.t = ego.t
+        k = round(ego.t / self.scene.dt)
+        if abs(k * self.scene.dt - ego.t) < 1e-6:
+            self._check(k, ego)
+        self._perceive(ego.s + self.center_offset)
+
+    def _check(self, k: int, ego: EgoPose) -> None:
+        from shapely.geometry import Polygon
+
+        self.checked_steps += 1
+        cx = ego.x + self.center_offset * math.cos(ego.yaw)
+        cy = ego.y + self.center_offset * math.sin(ego.yaw)
+        c, s = math.cos(ego.yaw), math.sin(ego.yaw)
+        hl, hw = self.ego.length / 2, self.ego.width / 2
+        mine = Polygon([(cx + c * dx - s * dy, cy + s * dx + c * dy)
+                        for dx, dy in ((hl, hw), (hl, -hw), (-hl, -hw), (-hl, hw))])  # fmt: skip
+        for tr in self.scene.tracks:
+            if tr.name in self._hit:
+                continue
+            idx = np.flatnonzero(np.abs(tr.t - k * self.scene.dt) < 1e-6)
+            if idx.size == 0:
+                continue
+            if abs(tr.x[idx[0]] - cx) > 30.0 or abs(tr.y[idx[0]] - cy) > 30.0:
+                continue
+            if mine.intersects(tr.occupancy(int(idx[0]))):
+                self._hit.add(tr.name)
+                self.collisions.append((ego.t, tr.name))
+
+
+def solution_states(scene: CommonRoadScene, trace: Any) -> list[Any]:
+    """The ego's drive as KS states (rear-axle position, steering angle, speed, yaw), one per
+    CommonRoad time step."""
+    from commonroad.scenario.state import KSState
+
+    t = trace["t"].to_numpy()
+    states = []
+    for k in range(math.floor(t[-1] / scene.dt + 1e-9) + 1):
+        i = int(np.argmin(np.abs(t - k * scene.dt)))
+        row = trace.iloc[i]
+        states.append(
+            KSState(
+                time_step=k,
+                position=np.array([float(row["x"]), float(row["y"])]),
+                steering_angle=float(row["delta"]),
+                velocity=float(row["v"]),
+                orientation=float(row["heading"]),
+            )
+        )
+    return states
+
+
+def goal_reached(scene: CommonRoadScene, trace: Any) -> bool:
+    """Whether a state of the drive satisfies the planning problem's goal (commonroad-io's check)."""
+    from commonroad.common.file_reader import CommonRoadFileReader
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        _, pps = CommonRoadFileReader(str(scene.source)).open()
+    goal = pps.planning_problem_dict[scene.planning_problem_id].goal
+    return any(bool(goal.is_reached(st)) for st in solution_states(scene, trace))
+
+
+def write_solution(scene: CommonRoadScene, trace: Any, path: str | Path) -> Path:
+    """The ego's drive as a CommonRoad solution file (KS states at the scenario's time steps)."""
+    from commonroad.common.solution import (
+        CommonRoadSolutionWriter,
+        CostFunction,
+        PlanningProblemSolution,
+        Solution,
+        VehicleModel,
+        VehicleType,
+    )
+    from commonroad.scenario.trajectory import Trajectory
+
+    from lcpersona.files import atomic_path
+
+    pps = PlanningProblemSolution(
+        planning_problem_id=scene.planning_problem_id,
+        vehicle_type=VehicleType.BMW_320i,
+        vehicle_model=VehicleModel.KS,
+        cost_function=CostFunction.WX1,
+        trajectory=Trajectory(0, solution_states(scene, trace)),
+    )
+    out = Path(path)
+    with atomic_path(out) as tmp:
+        writer = CommonRoadSolutionWriter(Solution(scene.scenario_id, [pps]))
+        writer.write_to_file(output_path=str(tmp.parent), filename=tmp.name, overwrite=True)
+    return out
