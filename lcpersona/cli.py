@@ -184,7 +184,7 @@ def demo() -> None:
     typer.echo("A command in, a lane change out (lcpersona drive --command ..., embedded interpreter):")
     drive(style="normal", level="L2", intensity=None, dial="derived", table=None, params=None, scenario=None,
           out="demo-out", as_json=False, command_text="I'm late for my flight", backend="embedded", model=None,
-          base_url=None)  # fmt: skip
+          base_url=None, passenger=None)  # fmt: skip
 
 
 @command
@@ -222,6 +222,10 @@ def drive(
     fallback: Annotated[
         bool, typer.Option("--fallback", help="With an LLM backend: use the embedded interpreter if the LLM fails.")
     ] = False,
+    passenger: Annotated[
+        str | None,
+        typer.Option(help="A passenger id: drive their profile's style and intensity (--command: a turn first)."),
+    ] = None,
     vehicle: Annotated[
         str, typer.Option(help="Vehicle model: kinematic (default) or dynamic (single track with tyres).")
     ] = "kinematic",
@@ -238,7 +242,26 @@ def drive(
 
     config = SimConfig(model=VehicleModel.parse(vehicle))
     interpretation = None
-    if command_text is not None:
+    passenger_info: dict[str, Any] | None = None
+    if passenger is not None:
+        for name, value in (("--level", level), ("--intensity", intensity), ("--table", table), ("--params", params)):
+            if value is not None:
+                raise _fail(
+                    f"--passenger and {name} exclude each other: the passenger's profile gives the style and intensity."
+                )
+        if command_text is not None:
+            turn = _passenger_turn(passenger, command_text, backend, "rag", model, base_url, 3, fallback, 30.0)
+            interpretation = turn.interpretation
+            style, intensity = turn.style.value, turn.intensity
+            passenger_info = {"id": passenger, **turn.as_dict()}
+        else:
+            from lcpersona.profiles import ProfileStore
+
+            with ProfileStore() as store:
+                st0, intensity = store.state(passenger)
+            style = st0.value
+            passenger_info = {"id": passenger, "turn": None, "after": {"style": style, "intensity": intensity}}
+    elif command_text is not None:
         clf = _interpreter(backend, "rag", model, base_url, 3, fallback, 30.0)
         try:
             interpretation = clf.classify(command_text)
@@ -287,6 +310,7 @@ def drive(
         "summary": summary,
         "tracking": {k: round(v, 5) for k, v in rep.tracking.items()},
         "interpretation": interpretation.as_dict(explain=True) if interpretation else None,
+        "passenger": passenger_info,
         "wall_s": round(result.wall_time, 3),
         "qp_s": round(result.qp_time, 3),
     }
@@ -320,6 +344,9 @@ def drive(
     if as_json:
         typer.echo(json.dumps(data))
         return
+    if passenger_info is not None:
+        after = passenger_info["after"]
+        typer.echo(f"passenger {passenger}: {after['style']} at intensity {after['intensity']:.2f}")
     if interpretation is not None:
         typer.echo(
             f'"{interpretation.text}" -> {interpretation.style} {interpretation.level} '
@@ -686,6 +713,34 @@ def _read_commands(path: str) -> list[str]:
     return [line for line in raw.splitlines() if line.strip()]
 
 
+def _passenger_turn(
+    passenger: str, text: str, backend: str, mode: str, model: str | None, base_url: str | None, k: int,
+    fallback: bool, timeout: float,
+) -> Any:  # fmt: skip
+    """Take one turn of a passenger (request or feedback) and record it in their profile."""
+    from lcpersona.profiles import ProfileStore, check_passenger, take_turn
+    from lcpersona.rag.feedback import FeedbackRecognizer
+
+    check_passenger(passenger)
+    clf = _interpreter(backend, mode, model, base_url, k, fallback, timeout)
+    try:
+        with ProfileStore() as store:
+            return take_turn(store, passenger, text, interpreter=clf, recognizer=FeedbackRecognizer())
+    finally:
+        _close(clf)
+
+
+def _format_turn(passenger: str, result: Any) -> str:
+    b, a = result.entry.before, result.entry.after
+    turn = result.turn
+    what = (
+        f"request: {result.interpretation.style} {result.interpretation.level}"
+        if result.interpretation is not None
+        else f"feedback: {turn.kind}" + (f" (step {turn.delta:g})" if turn.step else "")
+    )
+    return f'"{result.entry.text}" -> {what}; passenger {passenger}: {b[0]} {b[1]:.2f} -> {a[0]} {a[1]:.2f}'
+
+
 @command
 def classify(
     text: Annotated[str | None, typer.Argument(help='The command, e.g. "I\'m late for my flight".')] = None,
@@ -703,12 +758,32 @@ def classify(
     ] = False,
     timeout: Annotated[float, typer.Option(min=0.1, callback=finite, help="LLM request timeout [s].")] = 30.0,
     explain: Annotated[bool, typer.Option("--explain", help="Show the retrieved examples and scores.")] = False,
+    passenger: Annotated[
+        str | None, typer.Option(help="A passenger id: the command is a turn (request or feedback) of their profile.")
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """Interpret a passenger's command as a driving style and level."""
+    """Interpret a passenger's command as a driving style and level.
+
+    With --passenger, the command is a turn of that passenger's profile: a new request sets the
+    style and intensity, feedback on the last drive ("that was too abrupt", "a bit more") moves
+    them by a step (docs/personalisation.md)."""
     from lcpersona.errors import RagError
     from lcpersona.files import check_output_file
 
+    if passenger is not None:
+        if input is not None:
+            raise RagError("--passenger takes one command at a time (a turn), not --input.")
+        if text is None or not text.strip():
+            raise RagError('The command is empty; give a sentence such as "that was too abrupt".')
+        result = _passenger_turn(passenger, text, backend, mode, model, base_url, k, fallback, timeout)
+        data = {"text": text, **(result.interpretation.as_dict(explain=explain) if result.interpretation else {}),
+                "passenger": {"id": passenger, **result.as_dict()}}  # fmt: skip
+        if as_json:
+            typer.echo(json.dumps(data))
+            return
+        typer.echo(_format_turn(passenger, result))
+        return
     if output and input is None:
         raise RagError("--output needs --input FILE (a batch); a single command prints its answer.")
     if output:
@@ -765,6 +840,9 @@ def eval(
     limit: Annotated[int | None, typer.Option(min=1, help="Only the first N commands of each set.")] = None,
     out: Annotated[str, typer.Option(help="Folder for eval.csv and the confusion matrices.")] = "eval-out",
     timeout: Annotated[float, typer.Option(min=0.1, callback=finite, help="LLM request timeout [s].")] = 60.0,
+    feedback: Annotated[
+        bool, typer.Option("--feedback", help="Score the feedback-turn recogniser instead (eval and blind sets).")
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Accuracy on the evaluation sets, zero-shot vs RAG, like the paper's accuracy table."""
@@ -773,6 +851,23 @@ def eval(
     from lcpersona.rag.dataset import EVAL_SETS, HOLDOUT, load_eval_set
     from lcpersona.rag.evaluate import evaluate_set, format_table, write_results
 
+    if feedback:
+        from lcpersona.files import atomic_write_text
+        from lcpersona.rag.feedback import FeedbackRecognizer, evaluate_feedback
+
+        d = prepare_output_dir(out, what="evaluation output folder")
+        rec = FeedbackRecognizer()
+        scores = [evaluate_feedback(rec, name) for name in ("eval", "blind")]
+        atomic_write_text(d / "feedback_eval.json", json.dumps(scores, indent=2))
+        if as_json:
+            typer.echo(json.dumps(scores))
+            return
+        typer.echo(f"{'Set':<8} {'n':>3} {'kind':>7} {'req/fb':>7} {'step':>7}  recall per kind")
+        for sc in scores:
+            recall = ", ".join(f"{k} {v:.0f}" for k, v in sc["recall"].items())
+            typer.echo(f"{sc['set']:<8} {sc['n']:>3} {sc['kind_accuracy']:>6.1f}% {sc['request_vs_feedback']:>6.1f}% "
+                       f"{sc['step_accuracy']:>6.1f}%  {recall}")  # fmt: skip
+        return
     rows = []
     mode_list = [m.strip() for m in modes.split(",") if m.strip()]
     set_list = [s_.strip() for s_ in sets.split(",") if s_.strip()]
@@ -873,6 +968,46 @@ def import_apollo(
     typer.echo(f"{directory}: {cfg.label or 'Apollo configuration'}")
     for name, value in cfg.params.to_dict().items():
         typer.echo(f"  {name:<10} {value:g}")
+
+
+profile_app = typer.Typer(no_args_is_help=True, help="Passenger profiles: show, reset.")
+app.add_typer(profile_app, name="profile")
+
+
+@profile_app.command("show")
+@guarded
+def profile_show(
+    passenger: Annotated[str, typer.Argument(help="The passenger id.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """A passenger's current style and intensity, and the history of their commands."""
+    from lcpersona.errors import ProfileError
+    from lcpersona.profiles import ProfileStore
+
+    with ProfileStore() as store:
+        prof = store.get(passenger)
+    if prof is None:
+        raise ProfileError(
+            f"No profile for passenger {passenger!r}; a command with --passenger {passenger} starts one."
+        )
+    if as_json:
+        typer.echo(json.dumps(prof.as_dict()))
+        return
+    typer.echo(f"passenger {prof.passenger}: {prof.style.value} at intensity {prof.intensity:.2f}, "
+               f"{len(prof.history)} turns")  # fmt: skip
+    for h in prof.history:
+        typer.echo(f'  {h.kind:<8} {h.before[0]} {h.before[1]:.2f} -> {h.after[0]} {h.after[1]:.2f}  "{h.text}"')
+
+
+@profile_app.command("reset")
+@guarded
+def profile_reset(passenger: Annotated[str, typer.Argument(help="The passenger id.")]) -> None:
+    """Forget a passenger's profile and history."""
+    from lcpersona.profiles import ProfileStore
+
+    with ProfileStore() as store:
+        gone = store.reset(passenger)
+    typer.echo(f"passenger {passenger}: profile {'deleted' if gone else 'did not exist'}")
 
 
 def _agent(spec: str, timeout: float) -> Any:

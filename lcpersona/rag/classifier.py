@@ -22,6 +22,7 @@ from lcpersona.params import Level, Style
 from lcpersona.rag.dataset import Command, load_rag_dataset
 from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.features import cue_features
+from lcpersona.rag.heads import TwoHeads
 from lcpersona.rag.index import Hit, RagIndex
 
 __all__ = ["STYLE_DESCRIPTIONS", "EmbeddedClassifier", "Interpretation", "ZeroShotEmbeddingClassifier", "intensity_cue"]
@@ -140,33 +141,19 @@ class EmbeddedClassifier:
         self._fit()
 
     def _fit(self) -> None:
-        import scipy.sparse as sp
-        from sklearn.feature_extraction.text import TfidfVectorizer
-        from sklearn.linear_model import LogisticRegression
-        from sklearn.pipeline import make_union
-
         texts = [c.text for c in self.items]
-        y = np.array([c.style for c in self.items])
+        y = [c.style for c in self.items]
         cues = CUE_WEIGHT * cue_features(texts)
-        self._tfidf = make_union(
-            TfidfVectorizer(analyzer="word", ngram_range=(1, 2), sublinear_tf=True),
-            TfidfVectorizer(analyzer="char_wb", ngram_range=(2, 5), sublinear_tf=True, min_df=2),
+        self._heads = TwoHeads(
+            c_embed=C_EMBED, c_tfidf=C_TFIDF, embed_weight=EMBED_WEIGHT, random_state=self.random_state
         )
-        T = sp.hstack([self._tfidf.fit_transform(texts), sp.csr_matrix(cues)]).tocsr()
-        self._head_t = LogisticRegression(C=C_TFIDF, max_iter=5000, random_state=self.random_state).fit(T, y)
-        E = np.hstack([self.index.vectors, cues])
-        self._head_e = LogisticRegression(C=C_EMBED, max_iter=5000, random_state=self.random_state).fit(E, y)
-        self.classes = [str(c) for c in self._head_e.classes_]
+        self._heads.fit(texts, self.index.vectors, y, extra=cues)
+        self.classes = self._heads.classes
 
     def probabilities(self, texts: Sequence[str], vectors: np.ndarray | None = None) -> np.ndarray:
         """(n, 3) class probabilities in ``self.classes`` order."""
-        import scipy.sparse as sp
-
         vec = self.embedder.encode(texts) if vectors is None else vectors
-        cues = CUE_WEIGHT * cue_features(texts)
-        pe = self._head_e.predict_proba(np.hstack([vec, cues]))
-        pt = self._head_t.predict_proba(sp.hstack([self._tfidf.transform(texts), sp.csr_matrix(cues)]).tocsr())
-        return np.asarray(EMBED_WEIGHT * pe + (1 - EMBED_WEIGHT) * pt)
+        return self._heads.predict_proba(texts, vec, extra=CUE_WEIGHT * cue_features(texts))
 
     def classify(self, text: str) -> Interpretation:
         return self.classify_batch([text])[0]

@@ -18,7 +18,7 @@ from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir
 from lcpersona.rag.dataset import Command, dataset_hash
 from lcpersona.rag.embedder import Embedder, Matrix
 
-__all__ = ["Hit", "RagIndex", "default_cache_dir"]
+__all__ = ["Hit", "RagIndex", "cached_embeddings", "default_cache_dir"]
 
 log = logging.getLogger(__name__)
 
@@ -116,4 +116,35 @@ def _read_cached(meta_path: Path, index_path: Path, want: dict[str, Any]) -> Mat
     vectors = np.ascontiguousarray(stored.reconstruct_n(0, stored.ntotal), dtype=np.float32)
     if not np.all(np.isfinite(vectors)):
         return None
+    return vectors
+
+
+def cached_embeddings(
+    texts: Sequence[str], embedder: Embedder, name: str, cache_dir: str | Path | None = None
+) -> Matrix:
+    """``embedder.encode(texts)``, kept in ``cache_dir/<name>.npy`` (with ``<name>.json`` naming
+    the texts' hash and the embedder) so later starts skip the encoding; a missing, stale or
+    damaged cache is rebuilt, an unwritable one costs only the rebuild."""
+    import hashlib
+
+    d = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    meta_path, data_path = d / f"{name}.json", d / f"{name}.npy"
+    digest = hashlib.sha256("\n".join(texts).encode()).hexdigest()[:16]
+    want = {"texts_hash": digest, "embedder": embedder.id, "n": len(texts), "dim": embedder.dim}
+    try:
+        if json.loads(meta_path.read_text(encoding="utf-8")) == want:
+            vectors = np.load(data_path, allow_pickle=False)
+            if vectors.shape == (len(texts), embedder.dim) and np.all(np.isfinite(vectors)):
+                return np.ascontiguousarray(vectors, dtype=np.float32)
+    except (OSError, ValueError):
+        pass
+    vectors = embedder.encode(texts)
+    try:
+        prepare_output_dir(d, what="cache folder")
+        meta_path.unlink(missing_ok=True)
+        with atomic_path(data_path) as tmp, open(tmp, "wb") as fh:
+            np.save(fh, vectors, allow_pickle=False)
+        atomic_write_text(meta_path, json.dumps(want))
+    except (OutputError, OSError) as exc:
+        log.warning("the %s embeddings are not cached: %s", name, exc)
     return vectors
