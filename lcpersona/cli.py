@@ -65,6 +65,15 @@ def finite(value: float | None) -> float | None:
     return value
 
 
+StyleOption = Annotated[str, typer.Option(help="aggressive, normal or conservative.")]
+LevelOption = Annotated[str | None, typer.Option(help="L1, L2 (default) or L3.")]
+IntensityOption = Annotated[
+    float | None,
+    typer.Option(min=0.0, max=1.0, callback=finite, help="Continuous intensity X in [0, 1] (instead of --level)."),
+]
+DialOption = Annotated[str, typer.Option(help="With --intensity: derived (default) or an intensity_dial.json.")]
+
+
 def command(fn: F) -> F:
     """Register ``fn`` as a command of the main app (errors as in :func:`guarded`)."""
     app.command()(guarded(fn))
@@ -189,15 +198,10 @@ def demo() -> None:
 
 @command
 def drive(
-    style: Annotated[str, typer.Option(help="aggressive, normal or conservative.")] = "normal",
-    level: Annotated[str | None, typer.Option(help="L1, L2 (default) or L3.")] = None,
-    intensity: Annotated[
-        float | None,
-        typer.Option(min=0.0, max=1.0, callback=finite, help="Continuous intensity X in [0, 1] (instead of --level)."),
-    ] = None,
-    dial: Annotated[
-        str, typer.Option(help="With --intensity: derived (default) or an intensity_dial.json.")
-    ] = "derived",
+    style: StyleOption = "normal",
+    level: LevelOption = None,
+    intensity: IntensityOption = None,
+    dial: DialOption = "derived",
     table: Annotated[
         str | None, typer.Option(help="paper (default), derived, or a style table file (.json/.csv).")
     ] = None,
@@ -922,15 +926,10 @@ app.add_typer(import_app, name="import")
 @guarded
 def export_apollo(
     out: Annotated[str, typer.Option(help="Output folder (Apollo's source tree layout).")],
-    style: Annotated[str, typer.Option(help="aggressive, normal or conservative.")] = "normal",
-    level: Annotated[str | None, typer.Option(help="L1, L2 (default) or L3.")] = None,
-    intensity: Annotated[
-        float | None,
-        typer.Option(min=0.0, max=1.0, callback=finite, help="Continuous intensity X in [0, 1] (instead of --level)."),
-    ] = None,
-    dial: Annotated[
-        str, typer.Option(help="With --intensity: derived (default) or an intensity_dial.json.")
-    ] = "derived",
+    style: StyleOption = "normal",
+    level: LevelOption = None,
+    intensity: IntensityOption = None,
+    dial: DialOption = "derived",
     table: Annotated[str | None, typer.Option(help="paper (default), derived, or a style table file.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:

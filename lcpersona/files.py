@@ -19,7 +19,7 @@ import re
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import IO, TypeVar
+from typing import IO, Any, TypeVar
 from urllib.parse import urlsplit
 
 from lcpersona.errors import LcPersonaError, OutputError
@@ -35,6 +35,7 @@ __all__ = [
     "mask_url",
     "prepare_output_dir",
     "read_text",
+    "save_figure",
 ]
 
 E = TypeVar("E", bound=LcPersonaError)
@@ -198,3 +199,15 @@ def check_url(url: str, *, what: str, error: type[E]) -> str:
     if port is not None and not (0 < port < 65536):
         raise error(f"{what} {shown!r} has port {port}; allowed: 1..65535.")
     return url
+
+
+def save_figure(fig: Any, path: str | Path, *, dpi: int = 90) -> Path:
+    """Write a matplotlib figure as PNG atomically, and close it (also when the write fails)."""
+    import matplotlib.pyplot as plt
+
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, format="png")
+    finally:
+        plt.close(fig)
+    return Path(path)

@@ -251,7 +251,7 @@ def plot_curve(dial: IntensityDial, path: str | Path, *, styles: Sequence[Style]
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from lcpersona.files import atomic_path
+    from lcpersona.files import save_figure
 
     colours = {Style.AGGRESSIVE: "tab:red", Style.NORMAL: "tab:blue", Style.CONSERVATIVE: "tab:green"}
     xs = np.linspace(0.0, 1.0, 51)
@@ -271,12 +271,7 @@ def plot_curve(dial: IntensityDial, path: str | Path, *, styles: Sequence[Style]
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(f"Intensity dial ({dial.source}): parameters against X (dots: L1, L2, L3)")
     fig.tight_layout()
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=90, format="png")
-    finally:
-        plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path)
 
 
 @dataclass(frozen=True)

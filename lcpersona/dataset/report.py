@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from lcpersona.dataset.analysis import StyleAnalysis
-from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir
+from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir, save_figure
 
 __all__ = ["summarise", "write_outputs"]
 
@@ -103,8 +103,4 @@ def _figure(valid: pd.DataFrame, path: Path) -> None:
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("Lane-change KPI distributions per style")
     fig.tight_layout()
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=90, format="png")
-    finally:
-        plt.close(fig)
+    save_figure(fig, path)

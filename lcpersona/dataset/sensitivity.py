@@ -179,7 +179,7 @@ def write_outputs(result: SensitivityResult, out: str) -> None:
 
     import pandas as pd
 
-    from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir
+    from lcpersona.files import atomic_write_text, prepare_output_dir, save_figure
 
     d = prepare_output_dir(out, what="sensitivity output folder")
     atomic_write_text(d / "sensitivity_runs.csv", pd.DataFrame(result.rows).to_csv(index=False))
@@ -205,9 +205,5 @@ def write_outputs(result: SensitivityResult, out: str) -> None:
     ax.legend(handles, list(colours), fontsize=7, loc="lower right")
     ax.set_title("One-at-a-time sensitivity on the scenario suite")
     fig.tight_layout()
-    try:
-        with atomic_path(d / "tornado.png") as tmp:
-            fig.savefig(tmp, dpi=90, format="png")
-    finally:
-        plt.close(fig)
+    save_figure(fig, d / "tornado.png")
     atomic_write_text(d / "sensitivity.json", json.dumps(result.as_dict(), indent=2))

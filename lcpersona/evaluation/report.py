@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from lcpersona.evaluation.runner import Evaluation
-from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir
+from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir, save_figure
 from lcpersona.params import Style
 
 __all__ = ["PAPER_KPIS", "agreement", "summary", "summary_table", "table_markdown", "write_outputs"]
@@ -216,9 +216,7 @@ def distribution_figure(ev: Evaluation, path: Path) -> None:
     axes[0].legend(fontsize=8)
     fig.suptitle("Lane-change KPI distributions by driving style (lines: medians)", fontsize=10)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def route_map(ev: Evaluation, path: Path) -> None:
@@ -253,9 +251,7 @@ def route_map(ev: Evaluation, path: Path) -> None:
     ax.set_title(f"{ev.route.net_path.name}: {ev.route.length / 1000:.2f} km route, lane-change starts", fontsize=10)
     ax.legend(fontsize=7, ncol=3, loc="best")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def write_outputs(ev: Evaluation, out: str | Path) -> dict[str, Any]:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lcpersona.files import atomic_path
+from lcpersona.files import save_figure
 from lcpersona.sim.kpi import RunReport
 from lcpersona.sim.simulation import SimResult
 
@@ -61,10 +61,4 @@ def plot_run(result: SimResult, report: RunReport, path: str | Path, *, title: s
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
-    out = Path(path)
-    try:
-        with atomic_path(out) as tmp:
-            fig.savefig(tmp, dpi=90, format="png")
-    finally:
-        plt.close(fig)
-    return out
+    return save_figure(fig, path)
