@@ -55,3 +55,13 @@ def test_command_to_lane_change_example(tmp_path: Path) -> None:
     fields = dict(kv.split("=") for kv in (head + " " + tail).split())
     assert fields["style"] == "conservative" and fields["valid"] == "True"
     assert int(fields["lane_changes"]) >= 2 and float(fields["T_lc_mean"]) > 4.0
+
+
+def test_intensity_to_apollo_example(tmp_path: Path) -> None:
+    out = run("intensity_to_apollo.py", "aggressive", str(tmp_path / "apollo")).strip().splitlines()
+    rows = [dict(kv.split("=") for kv in line.split()) for line in out[:5]]
+    t_lc = [float(r["T_lc"]) for r in rows]
+    ay = [float(r["max_ay"]) for r in rows]
+    assert t_lc == sorted(t_lc, reverse=True) and ay == sorted(ay)  # quicker and harder with X
+    assert out[5] == "apollo_files=4 round_trip=True"
+    assert (tmp_path / "apollo" / "modules/planning/tasks/lane_change_path/conf/default_conf.pb.txt").is_file()

@@ -323,7 +323,8 @@ def _read_net(path: Path) -> Any:
 
     read_text(path, what="the SUMO network", error=NetworkError)  # missing / binary / empty: one line
     try:
-        return sumolib.net.readNet(str(path), withInternal=True)
+        # the SAX reader: sumolib's lxml path leaves the file open when a network is malformed
+        return sumolib.net.readNet(str(path), withInternal=True, lxml=False)
     except (xml.sax.SAXException, ValueError, KeyError, AttributeError, TypeError, IndexError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise NetworkError(f"{path}: not a SUMO network ({msg}).") from None
