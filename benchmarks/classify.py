@@ -1,5 +1,7 @@
 """Command-interpretation benchmark (embedded default): warm single-command latency, batch
-throughput, and the cold start of ``lcpersona classify "text"`` as a new process.
+throughput, and the cold start of ``lcpersona classify "text"`` as a new process (median of 3,
+caches present: the index, the fitted heads, the optimised ONNX graph), with its peak memory; the
+same cold start with the sentence-transformers embedder (``LCPERSONA_EMBEDDER=torch``) side by side.
 
     python benchmarks/classify.py [--json]
 """
@@ -8,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -32,18 +35,51 @@ def run() -> dict[str, float]:
     t1 = time.perf_counter()
     clf.classify_batch(batch)
     rate = len(batch) / (time.perf_counter() - t1)
-    t1 = time.perf_counter()
-    res = subprocess.run([sys.executable, "-m", "lcpersona", "classify", "I'm late for my flight", "--json"],
-                         capture_output=True, text=True, check=True)  # fmt: skip
-    cold = time.perf_counter() - t1
-    assert json.loads(res.stdout)["style"] == "aggressive"
+    cold, rss = [], []
+    for _ in range(3):
+        wall, peak = cold_start({})
+        cold.append(wall)
+        rss.append(peak)
+    torch_wall, torch_rss = cold_start({"LCPERSONA_EMBEDDER": "torch"})
+    cold_s = statistics.median(cold)
     return {
-        "single_ms_median": round(statistics.median(singles), 3),
-        "single_ms_p95": round(sorted(singles)[94], 3),
+        "warm_ms_median": round(statistics.median(singles), 3),
+        "warm_ms_p95": round(sorted(singles)[94], 3),
         "batch_per_s": round(rate, 1),
-        "cold_start_s": round(cold, 2),
+        "cold_start_s": round(cold_s, 3),
+        "peak_rss_mb": round(max(rss), 1),
+        "cold_start_torch_s": round(torch_wall, 3),
+        "peak_rss_torch_mb": round(torch_rss, 1),
+        "cold_vs_target": round(cold_s / 2.0, 3),
+        "rss_vs_target": round(max(rss) / 300.0, 3),
+        "warm_vs_target": round(statistics.median(singles) / 10.0, 3),
+        "torch_vs_onnx_cold": round(torch_wall / cold_s, 2),
         "classifier_init_s": round(init_s, 2),
     }
+
+
+_PROBE = (
+    "import sys\n"
+    "from lcpersona.cli import run\n"
+    "code = run(['classify', \"I'm late for my flight\", '--json'])\n"
+    "hwm = [line.split()[1] for line in open('/proc/self/status') if line.startswith('VmHWM')]\n"
+    "print('VmHWM', hwm[0] if hwm else 'nan', file=sys.stderr)\n"
+    "sys.exit(code)\n"
+)
+
+
+def cold_start(env: dict[str, str]) -> tuple[float, float]:
+    """Wall time [s] and peak RSS [MB] (the process's own high-water mark, /proc VmHWM) of one
+    ``lcpersona classify`` process; a first run fills the caches of the embedder."""
+    cmd = [sys.executable, "-c", _PROBE]
+    full = {**os.environ, **env}
+    subprocess.run(cmd, env=full, capture_output=True, check=True)
+    t1 = time.perf_counter()
+    res = subprocess.run(cmd, env=full, capture_output=True, text=True, check=True)
+    wall = time.perf_counter() - t1
+    assert json.loads(res.stdout)["style"] == "aggressive"
+    kb = float(res.stderr.strip().splitlines()[-1].split()[1])
+    return wall, kb / 1024.0
 
 
 def main() -> None:

@@ -22,7 +22,7 @@ from lcpersona.params import Level, Style
 from lcpersona.rag.dataset import Command, load_rag_dataset
 from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.features import cue_features
-from lcpersona.rag.heads import TwoHeads
+from lcpersona.rag.heads import TwoHeads, cached_heads, model_key
 from lcpersona.rag.index import Hit, RagIndex
 
 __all__ = ["STYLE_DESCRIPTIONS", "EmbeddedClassifier", "Interpretation", "ZeroShotEmbeddingClassifier", "intensity_cue"]
@@ -138,16 +138,21 @@ class EmbeddedClassifier:
         self.k = k
         self.index = RagIndex.load_or_build(self.items, self.embedder, cache_dir)
         self.random_state = random_state
-        self._fit()
+        self._fit(cache_dir)
 
-    def _fit(self) -> None:
+    def _fit(self, cache_dir: str | None) -> None:
         texts = [c.text for c in self.items]
         y = [c.style for c in self.items]
-        cues = CUE_WEIGHT * cue_features(texts)
-        self._heads = TwoHeads(
-            c_embed=C_EMBED, c_tfidf=C_TFIDF, embed_weight=EMBED_WEIGHT, random_state=self.random_state
-        )
-        self._heads.fit(texts, self.index.vectors, y, extra=cues)
+        settings = {"c_embed": C_EMBED, "c_tfidf": C_TFIDF, "embed_weight": EMBED_WEIGHT, "cue_weight": CUE_WEIGHT}
+
+        def fit() -> TwoHeads:
+            heads = TwoHeads(
+                c_embed=C_EMBED, c_tfidf=C_TFIDF, embed_weight=EMBED_WEIGHT, random_state=self.random_state
+            )
+            return heads.fit(texts, self.index.vectors, y, extra=CUE_WEIGHT * cue_features(texts))
+
+        key = model_key(texts, y, embedder=self.embedder.id, random_state=self.random_state, **settings)
+        self._heads = cached_heads("embedded_heads", key, fit, cache_dir)
         self.classes = self._heads.classes
 
     def probabilities(self, texts: Sequence[str], vectors: np.ndarray | None = None) -> np.ndarray:

@@ -31,7 +31,7 @@ import numpy as np
 from lcpersona.errors import RagError
 from lcpersona.rag.dataset import load_rag_dataset
 from lcpersona.rag.embedder import Embedder, default_embedder
-from lcpersona.rag.heads import TwoHeads
+from lcpersona.rag.heads import TwoHeads, cached_heads, model_key
 
 __all__ = [
     "STEPS",
@@ -178,12 +178,19 @@ class FeedbackRecognizer:
         self.embedder = embedder or default_embedder()
         texts = [t.text for t in self.turns]
         vectors = cached_embeddings(texts, self.embedder, "feedback_turns", cache_dir)
-        # requests outnumber every feedback kind: the classes are weighed by inverse frequency
-        self._heads = TwoHeads(
-            c_embed=C_EMBED, c_tfidf=C_TFIDF, embed_weight=EMBED_WEIGHT, random_state=random_state,
-            class_weight="balanced",
-        )  # fmt: skip
-        self._heads.fit(texts, vectors, [t.kind for t in self.turns])
+        labels = [t.kind for t in self.turns]
+
+        def fit() -> TwoHeads:
+            # requests outnumber every feedback kind: the classes are weighed by inverse frequency
+            heads = TwoHeads(
+                c_embed=C_EMBED, c_tfidf=C_TFIDF, embed_weight=EMBED_WEIGHT, random_state=random_state,
+                class_weight="balanced",
+            )  # fmt: skip
+            return heads.fit(texts, vectors, labels)
+
+        settings = {"c_embed": C_EMBED, "c_tfidf": C_TFIDF, "embed_weight": EMBED_WEIGHT, "class_weight": "balanced"}
+        key = model_key(texts, labels, embedder=self.embedder.id, random_state=random_state, **settings)
+        self._heads = cached_heads("feedback_heads", key, fit, cache_dir)
         self.classes = self._heads.classes
 
     def recognise_batch(self, texts: Sequence[str], vectors: np.ndarray | None = None) -> list[Turn]:

@@ -18,9 +18,16 @@ from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir
 from lcpersona.rag.dataset import Command, dataset_hash
 from lcpersona.rag.embedder import Embedder, Matrix
 
-__all__ = ["Hit", "RagIndex", "cached_embeddings", "default_cache_dir"]
+__all__ = ["Hit", "RagIndex", "cached_embeddings", "default_cache_dir", "embedder_tag"]
 
 log = logging.getLogger(__name__)
+
+
+def embedder_tag(embedder: Embedder) -> str:
+    """A short name of the embedder for cache file names (each embedder keeps its own caches)."""
+    import hashlib
+
+    return hashlib.sha256(embedder.id.encode()).hexdigest()[:8]
 
 
 def default_cache_dir() -> Path:
@@ -67,7 +74,8 @@ class RagIndex:
         import faiss
 
         d = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-        meta_path, index_path = d / "rag_index.json", d / "rag_index.faiss"
+        tag = embedder_tag(embedder)
+        meta_path, index_path = d / f"rag_index-{tag}.json", d / f"rag_index-{tag}.faiss"
         want = {"dataset_hash": dataset_hash(items), "embedder": embedder.id, "n": len(items), "dim": embedder.dim}
         cached = _read_cached(meta_path, index_path, want)
         if cached is not None:
@@ -128,7 +136,8 @@ def cached_embeddings(
     import hashlib
 
     d = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    meta_path, data_path = d / f"{name}.json", d / f"{name}.npy"
+    tag = embedder_tag(embedder)
+    meta_path, data_path = d / f"{name}-{tag}.json", d / f"{name}-{tag}.npy"
     digest = hashlib.sha256("\n".join(texts).encode()).hexdigest()[:16]
     want = {"texts_hash": digest, "embedder": embedder.id, "n": len(texts), "dim": embedder.dim}
     try:

@@ -13,7 +13,7 @@ from lcpersona.rag.classifier import EmbeddedClassifier, ZeroShotEmbeddingClassi
 from lcpersona.rag.dataset import EVAL_SETS, load_eval_set, load_rag_dataset
 from lcpersona.rag.evaluate import evaluate_set
 from lcpersona.rag.features import CUE_NAMES, cue_features
-from lcpersona.rag.index import RagIndex
+from lcpersona.rag.index import RagIndex, embedder_tag
 
 TARGETS = {"explicit": 97.0, "mixed": 93.0, "implicit": 88.0}
 
@@ -23,16 +23,17 @@ def test_index_is_saved_with_hash_and_embedder_and_rebuilt_when_stale(
 ) -> None:
     items = load_rag_dataset()
     first = RagIndex.load_or_build(items, embedded.embedder, tmp_path)
-    meta = json.loads((tmp_path / "rag_index.json").read_text())
+    meta_path = tmp_path / f"rag_index-{embedder_tag(embedded.embedder)}.json"  # one cache per embedder
+    meta = json.loads(meta_path.read_text())
     assert meta == {"dataset_hash": first.hash, "embedder": embedded.embedder.id, "n": len(items), "dim": 384}
     again = RagIndex.load_or_build(items, embedded.embedder, tmp_path)
     assert first.rebuilt and not again.rebuilt
     assert np.allclose(again.vectors, first.vectors)
     smaller = RagIndex.load_or_build(items[:-5], embedded.embedder, tmp_path)
     assert smaller.rebuilt and smaller.index.ntotal == len(items) - 5
-    meta = json.loads((tmp_path / "rag_index.json").read_text())
+    meta = json.loads(meta_path.read_text())
     meta["embedder"] = "some other model"
-    (tmp_path / "rag_index.json").write_text(json.dumps(meta))
+    meta_path.write_text(json.dumps(meta))
     assert RagIndex.load_or_build(items[:-5], embedded.embedder, tmp_path).rebuilt
 
 

@@ -18,7 +18,7 @@ from lcpersona.rag.backends import OpenAIBackend
 from lcpersona.rag.classifier import EmbeddedClassifier
 from lcpersona.rag.dataset import load_rag_dataset
 from lcpersona.rag.generate import Generator, configurations
-from lcpersona.rag.index import RagIndex
+from lcpersona.rag.index import RagIndex, embedder_tag
 
 runner = CliRunner()
 
@@ -80,7 +80,7 @@ def test_a_truncated_index_cache_is_rebuilt(embedded: EmbeddedClassifier, tmp_pa
     items = load_rag_dataset()
     first = RagIndex.load_or_build(items, embedded.embedder, tmp_path)
     assert first.rebuilt
-    faiss_file = tmp_path / "rag_index.faiss"
+    faiss_file = tmp_path / f"rag_index-{embedder_tag(embedded.embedder)}.faiss"
     faiss_file.write_bytes(faiss_file.read_bytes()[:1000])  # torn
     second = RagIndex.load_or_build(items, embedded.embedder, tmp_path)
     assert second.rebuilt and second.vectors.shape == first.vectors.shape
