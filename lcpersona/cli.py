@@ -351,6 +351,8 @@ def drive(
     if passenger_info is not None:
         after = passenger_info["after"]
         typer.echo(f"passenger {passenger}: {after['style']} at intensity {after['intensity']:.2f}")
+    if interpretation is not None and interpretation.uncertain:
+        typer.echo(f'"{interpretation.text}" -> uncertain: {interpretation.reason} (the safe default: normal L2)')
     if interpretation is not None:
         typer.echo(
             f'"{interpretation.text}" -> {interpretation.style} {interpretation.level} '
@@ -742,6 +744,8 @@ def _format_turn(passenger: str, result: Any) -> str:
         if result.interpretation is not None
         else f"feedback: {turn.kind}" + (f" (step {turn.delta:g})" if turn.step else "")
     )
+    if result.uncertain_reason:
+        what = f"uncertain: {result.uncertain_reason}; nothing changed"
     return f'"{result.entry.text}" -> {what}; passenger {passenger}: {b[0]} {b[1]:.2f} -> {a[0]} {a[1]:.2f}'
 
 
@@ -804,6 +808,8 @@ def classify(
             typer.echo(json.dumps(res.as_dict(explain=explain)))
             return
         typer.echo(f"style: {res.style}  level: {res.level}  confidence: {res.confidence:.2f}  backend: {res.backend}")
+        if res.uncertain:
+            typer.echo(f"  uncertain: {res.reason} (the safe default: normal L2)")
         if res.fallback_from:
             typer.echo(f"  (fell back from {res.fallback_from}: {res.error})")
         if explain:

@@ -263,6 +263,7 @@ class TurnResult:
     turn: Any  # lcpersona.rag.feedback.Turn
     interpretation: Any  # lcpersona.rag.classifier.Interpretation | None (a request only)
     entry: HistoryEntry
+    uncertain_reason: str = ""  # the text could not be read (lcpersona.rag.abstain): nothing changed
 
     @property
     def style(self) -> Style:
@@ -275,6 +276,8 @@ class TurnResult:
     def as_dict(self) -> dict[str, Any]:
         return {
             "turn": self.turn.as_dict(),
+            "uncertain": bool(self.uncertain_reason) or bool(getattr(self.interpretation, "uncertain", False)),
+            "reason": self.uncertain_reason or getattr(self.interpretation, "reason", "") or None,
             "before": {"style": self.entry.before[0], "intensity": self.entry.before[1]},
             "after": {"style": self.entry.after[0], "intensity": self.entry.after[1]},
         }
@@ -283,7 +286,15 @@ class TurnResult:
 def take_turn(store: ProfileStore, passenger: str, text: str, *, interpreter: Any, recognizer: Any) -> TurnResult:
     """Read ``text`` as a turn of ``passenger`` (request or feedback, :mod:`lcpersona.rag.feedback`),
     interpret a request with ``interpreter`` (any backend with ``classify``), and record it."""
+    from lcpersona.rag.abstain import check_text
+    from lcpersona.rag.feedback import Turn
+
     check_passenger(passenger)
+    reason = check_text(text)
+    if reason:  # nothing to act on: the profile stays as it is, the turn is kept with the reason
+        turn = Turn(text, "keep", "", 0.0)
+        entry = store.record(passenger, text, "keep", interpretation={"uncertain": True, "reason": reason})
+        return TurnResult(turn, None, entry, reason)
     turn = recognizer.recognise(text)
     interpretation = None
     if turn.kind == "request":

@@ -19,6 +19,7 @@ import numpy as np
 
 from lcpersona.errors import RagError
 from lcpersona.params import Level, Style
+from lcpersona.rag.abstain import SAFE_LEVEL, SAFE_STYLE, check_text, domain_threshold
 from lcpersona.rag.dataset import Command, load_rag_dataset
 from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.features import cue_features
@@ -72,6 +73,8 @@ class Interpretation:
         latency_ms: time to interpret [ms].
         fallback_from: the backend that failed before this one answered ("" if none).
         error: the failure of that backend ("" if none).
+        uncertain: the text could not be interpreted (:mod:`lcpersona.rag.abstain`): the style is
+            the safe default (normal L2) with confidence 0, and ``reason`` says why.
     """
 
     text: str
@@ -85,6 +88,17 @@ class Interpretation:
     fallback_from: str = ""
     error: str = ""
     probabilities: dict[str, float] = field(default_factory=dict)
+    uncertain: bool = False
+    reason: str = ""
+
+    @classmethod
+    def abstain(cls, text: str, reason: str, *, backend: str, latency_ms: float = 0.0, **extra: Any) -> Interpretation:
+        """The safe default for a text that cannot be interpreted."""
+        return cls(
+            text=text, style=SAFE_STYLE, level=SAFE_LEVEL, confidence=0.0,
+            rationale=f"uncertain: {reason}; the safe default is normal", backend=backend, latency_ms=latency_ms,
+            uncertain=True, reason=reason, **extra,
+        )  # fmt: skip
 
     def as_dict(self, *, explain: bool = False) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -92,6 +106,8 @@ class Interpretation:
             "style": self.style,
             "level": self.level,
             "confidence": round(self.confidence, 4),
+            "uncertain": self.uncertain,
+            "reason": self.reason or None,
             "backend": self.backend,
             "rationale": self.rationale,
             "latency_ms": round(self.latency_ms, 3),
@@ -138,6 +154,7 @@ class EmbeddedClassifier:
         self.k = k
         self.index = RagIndex.load_or_build(self.items, self.embedder, cache_dir)
         self.random_state = random_state
+        self.domain_threshold = domain_threshold(self.index.vectors)
         self._fit(cache_dir)
 
     def _fit(self, cache_dir: str | None) -> None:
@@ -181,6 +198,21 @@ class EmbeddedClassifier:
             p = probs[row]
             style = self.classes[int(np.argmax(p))]
             hits = [(self.items[int(i)], float(s)) for s, i in zip(scores[row], ids[row], strict=True) if i >= 0]
+            reason = check_text(text)
+            if not reason and (not hits or hits[0][1] < self.domain_threshold):
+                best = hits[0][1] if hits else 0.0
+                reason = (
+                    f"outside the domain (best cosine to the RAG commands {best:.2f} < {self.domain_threshold:.2f})"
+                )
+            if reason:
+                out.append(
+                    Interpretation.abstain(
+                        text, reason, backend=self.backend_id, latency_ms=per,
+                        retrieved=tuple((h[0].text, h[0].style, h[0].level, h[1]) for h in hits),
+                        probabilities={c: float(v) for c, v in zip(self.classes, p, strict=True)},
+                    )
+                )  # fmt: skip
+                continue
             level = intensity_cue(text) or _neighbour_level(hits, style) or Level.L2.value
             same = [h for h in hits if h[0].style == style]
             why = (

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 from lcpersona.errors import LLMError, RagError
+from lcpersona.rag.abstain import check_text
 from lcpersona.rag.backends import ChatBackend
 from lcpersona.rag.classifier import EmbeddedClassifier, Interpretation
 from lcpersona.rag.index import RagIndex
@@ -63,6 +64,9 @@ class LLMClassifier:
         if not text or not text.strip():
             raise RagError('The command is empty; give a sentence such as "I\'m late for my flight".')
         t0 = time.perf_counter()
+        reason = check_text(text)
+        if reason:  # nothing to ask the LLM
+            return Interpretation.abstain(text, reason, backend=f"{self.backend.id} ({self.mode})")
         hits = []
         if self.mode == "rag" and self.index is not None:
             hits = self.index.retrieve(self.index.embedder.encode([text])[0], self.k)

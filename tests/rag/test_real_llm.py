@@ -117,3 +117,36 @@ def test_generation_agents_for_real(server: str, embedded: EmbeddedClassifier, t
     assert again["skipped"] == 2 - counts["failed"]
     assert again["skipped"] + sum(again[f] for f in files) == 2
     agent.close()
+
+
+def test_batch_of_80_with_concurrency_4_against_the_real_server(server: str, index_dir: Path, tmp_path: Path) -> None:
+    """The batch path: 4 requests in flight from the first one on, so the response-format detection
+    runs while others wait for it; every command must be answered by the LLM itself."""
+    from lcpersona.rag.dataset import load_eval_set
+
+    texts = [c.text for c in load_eval_set("explicit")]
+    assert len(texts) == 80
+    commands = tmp_path / "commands.txt"
+    commands.write_text("\n".join(texts) + "\n")
+    out = tmp_path / "answers.jsonl"
+    env = {"LCPERSONA_CACHE": str(index_dir)}
+    res = CliRunner().invoke(
+        app,
+        ["classify", "--input", str(commands), "--output", str(out), "--backend", "openai", "--base-url", server,
+         "--model", "gemma3-270m", "--timeout", "120"],
+        env=env,
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    rows = [json.loads(line) for line in out.read_text().splitlines()]
+    assert [r["text"] for r in rows] == texts  # all 80, in input order
+    assert all(r["style"] in STYLES and "fallback_from" not in r for r in rows)
+    assert all(r["backend"] == f"openai:gemma3-270m@{server} (rag)" for r in rows)
+    res = CliRunner().invoke(
+        app,
+        ["eval", "--backend", "openai", "--base-url", server, "--model", "gemma3-270m", "--sets", "implicit",
+         "--limit", "20", "--json", "--out", str(tmp_path / "ev"), "--timeout", "120"],
+        env=env,
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    cells = json.loads(res.stdout)
+    assert [(c["mode"], c["n"]) for c in cells] == [("zero-shot", 20), ("rag", 20)]
