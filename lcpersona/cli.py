@@ -254,7 +254,7 @@ def drive(
                     f"--passenger and {name} exclude each other: the passenger's profile gives the style and intensity."
                 )
         if command_text is not None:
-            turn = _passenger_turn(passenger, command_text, backend, "rag", model, base_url, 3, fallback, 30.0)
+            turn = _passenger_turn(passenger, command_text, backend, "auto", model, base_url, 3, fallback, 30.0)
             interpretation = turn.interpretation
             style, intensity = turn.style.value, turn.intensity
             passenger_info = {"id": passenger, **turn.as_dict()}
@@ -266,7 +266,7 @@ def drive(
             style = st0.value
             passenger_info = {"id": passenger, "turn": None, "after": {"style": style, "intensity": intensity}}
     elif command_text is not None:
-        clf = _interpreter(backend, "rag", model, base_url, 3, fallback, 30.0)
+        clf = _interpreter(backend, "auto", model, base_url, 3, fallback, 30.0)
         try:
             interpretation = clf.classify(command_text)
         finally:
@@ -660,17 +660,37 @@ def evaluate(
         raise typer.Exit(code=1)
 
 
+EMBEDDED_MODES = ("supervised", "retrieval", "zero-shot")
+LLM_MODES = ("rag", "zero-shot")
+
+
+def _mode(backend: str, mode: str) -> str:
+    """``auto`` -> supervised (embedded) or rag (LLM); a mode the backend has not is refused."""
+    from lcpersona.errors import RagError
+
+    if mode == "auto":
+        return "supervised" if backend == "embedded" else "rag"
+    if backend == "embedded" and mode not in EMBEDDED_MODES:
+        hint = (
+            " ('rag' is an LLM prompted with retrieved examples: --backend openai or ollama)" if mode == "rag" else ""
+        )
+        raise RagError(f"Unknown mode {mode!r} for the embedded backend; allowed: {', '.join(EMBEDDED_MODES)}{hint}.")
+    if backend != "embedded" and mode not in LLM_MODES:
+        raise RagError(f"Unknown mode {mode!r} for an LLM backend; allowed: {', '.join(LLM_MODES)}.")
+    return mode
+
+
 def _interpreter(backend: str, mode: str, model: str | None, base_url: str | None, k: int, fallback: bool,
                  timeout: float) -> Any:  # fmt: skip
     """The classifier for --backend/--mode (embedded needs no server)."""
-    from lcpersona.errors import RagError
-    from lcpersona.rag.classifier import EmbeddedClassifier, ZeroShotEmbeddingClassifier
+    from lcpersona.rag.classifier import EmbeddedClassifier, RetrievalVoteClassifier, ZeroShotEmbeddingClassifier
 
-    if mode not in ("rag", "zero-shot"):
-        raise RagError(f"Unknown mode {mode!r}; allowed: rag, zero-shot.")
+    mode = _mode(backend, mode)
     if backend == "embedded":
         if mode == "zero-shot":
             return ZeroShotEmbeddingClassifier()
+        if mode == "retrieval":
+            return RetrievalVoteClassifier(k=k)
         return EmbeddedClassifier(k=k)
     from lcpersona.rag.backends import make_backend
     from lcpersona.rag.llm import LLMClassifier
@@ -756,7 +776,13 @@ def classify(
         str | None, typer.Option("--input", help="Batch: a file of commands (lines, CSV/TSV/JSONL).")
     ] = None,
     output: Annotated[str | None, typer.Option("--output", help="Batch: write one JSON object per line here.")] = None,
-    mode: Annotated[str, typer.Option(help="rag (retrieved examples) or zero-shot.")] = "rag",
+    mode: Annotated[
+        str,
+        typer.Option(
+            help="auto (default): supervised (embedded) or rag (LLM). Embedded: supervised, retrieval (top-k vote), "
+            "zero-shot (style descriptions); LLM: rag (top-3 retrieved examples in the prompt), zero-shot."
+        ),
+    ] = "auto",
     backend: Annotated[str, typer.Option(help="embedded (default, offline), openai or ollama.")] = "embedded",
     model: Annotated[str | None, typer.Option(help="Model name for an LLM backend.")] = None,
     base_url: Annotated[str | None, typer.Option(help="Server URL for an LLM backend.")] = None,
@@ -843,7 +869,10 @@ def eval(
     backend: Annotated[str, typer.Option(help="embedded, openai or ollama.")] = "embedded",
     model: Annotated[str | None, typer.Option(help="Model name for an LLM backend.")] = None,
     base_url: Annotated[str | None, typer.Option(help="Server URL for an LLM backend.")] = None,
-    modes: Annotated[str, typer.Option(help="Comma-separated: zero-shot,rag.")] = "zero-shot,rag",
+    modes: Annotated[
+        str,
+        typer.Option(help="Comma-separated; auto: zero-shot,retrieval,supervised (embedded) or zero-shot,rag (LLM)."),
+    ] = "auto",
     sets: Annotated[
         str, typer.Option(help="Comma-separated: explicit,mixed,implicit,holdout.")
     ] = "explicit,mixed,implicit",
@@ -879,10 +908,14 @@ def eval(
                        f"{sc['step_accuracy']:>6.1f}%  {recall}")  # fmt: skip
         return
     rows = []
+    if modes.strip() == "auto":
+        modes = "zero-shot,retrieval,supervised" if backend == "embedded" else "zero-shot,rag"
     mode_list = [m.strip() for m in modes.split(",") if m.strip()]
     set_list = [s_.strip() for s_ in sets.split(",") if s_.strip()]
     if not mode_list:
-        raise RagError(f"--modes {modes!r} names no mode; allowed: zero-shot, rag.")
+        allowed = EMBEDDED_MODES if backend == "embedded" else LLM_MODES
+        raise RagError(f"--modes {modes!r} names no mode; allowed: {', '.join(allowed)}.")
+    mode_list = [_mode(backend, m) for m in mode_list]
     if not set_list:
         raise RagError(f"--sets {sets!r} names no set; allowed: {', '.join((*EVAL_SETS, HOLDOUT))}.")
     prepare_output_dir(out, what="evaluation output folder")

@@ -26,7 +26,14 @@ from lcpersona.rag.features import cue_features
 from lcpersona.rag.heads import TwoHeads, cached_heads, model_key
 from lcpersona.rag.index import Hit, RagIndex
 
-__all__ = ["STYLE_DESCRIPTIONS", "EmbeddedClassifier", "Interpretation", "ZeroShotEmbeddingClassifier", "intensity_cue"]
+__all__ = [
+    "STYLE_DESCRIPTIONS",
+    "EmbeddedClassifier",
+    "Interpretation",
+    "RetrievalVoteClassifier",
+    "ZeroShotEmbeddingClassifier",
+    "intensity_cue",
+]
 
 #: What each style means, in words (the zero-shot embedding baseline compares commands to these).
 STYLE_DESCRIPTIONS: dict[str, str] = {
@@ -134,7 +141,7 @@ class EmbeddedClassifier:
         random_state: seed of the heads' solvers.
     """
 
-    backend_id = "embedded"
+    backend_id = "embedded (supervised)"
 
     def __init__(
         self,
@@ -248,7 +255,7 @@ class ZeroShotEmbeddingClassifier:
     """The zero-shot baseline of the embedded backend: no RAG data, the style whose description
     (:data:`STYLE_DESCRIPTIONS`) is the most similar to the command."""
 
-    backend_id = "embedded"
+    backend_id = "embedded (zero-shot)"
 
     def __init__(self, embedder: Embedder | None = None) -> None:
         self.embedder = embedder or default_embedder()
@@ -261,6 +268,10 @@ class ZeroShotEmbeddingClassifier:
         per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
         out = []
         for text, row in zip(texts, sims, strict=True):
+            reason = check_text(text)
+            if reason:
+                out.append(Interpretation.abstain(text, reason, backend=self.backend_id, latency_ms=per))
+                continue
             e = np.exp((row - row.max()) / 0.05)
             p = e / e.sum()
             style = self.classes[int(np.argmax(row))]
@@ -269,6 +280,52 @@ class ZeroShotEmbeddingClassifier:
                     text=text, style=style, level=intensity_cue(text) or "L2", confidence=float(p.max()),
                     rationale=f"closest style description: {style}", backend=self.backend_id, latency_ms=per,
                     probabilities={c: float(v) for c, v in zip(self.classes, p, strict=True)},
+                )
+            )  # fmt: skip
+        return out
+
+    def classify(self, text: str) -> Interpretation:
+        return self.classify_batch([text])[0]
+
+
+class RetrievalVoteClassifier:
+    """The retrieval baseline: the style most of the top-k retrieved RAG commands have (votes
+    weighted by cosine), their level likewise; no trained head. What retrieval alone can do."""
+
+    backend_id = "embedded (retrieval)"
+
+    def __init__(self, embedded: EmbeddedClassifier | None = None, *, k: int = 3) -> None:
+        self.embedded = embedded or EmbeddedClassifier(k=k)
+        self.k = k
+
+    def classify_batch(self, texts: Sequence[str]) -> list[Interpretation]:
+        t0 = time.perf_counter()
+        vec = self.embedded.embedder.encode(texts)
+        scores, ids = self.embedded.index.search(vec, self.k)
+        per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
+        out = []
+        for row, text in enumerate(texts):
+            hits = [(self.embedded.items[int(i)], float(sc)) for sc, i in zip(scores[row], ids[row], strict=True)
+                    if i >= 0]  # fmt: skip
+            retrieved = tuple((h[0].text, h[0].style, h[0].level, h[1]) for h in hits)
+            reason = check_text(text)
+            if not reason and (not hits or hits[0][1] < self.embedded.domain_threshold):
+                reason = "outside the domain (no RAG command is close)"
+            if reason:
+                out.append(Interpretation.abstain(text, reason, backend=self.backend_id, latency_ms=per,
+                                                  retrieved=retrieved))  # fmt: skip
+                continue
+            votes = {st.value: 0.0 for st in Style}
+            for cmd, sc in hits:
+                votes[cmd.style] += max(sc, 0.0)
+            total = sum(votes.values()) or 1.0
+            style = max(votes, key=lambda k: votes[k])
+            out.append(
+                Interpretation(
+                    text=text, style=style, level=_neighbour_level(hits, style) or Level.L2.value,
+                    confidence=votes[style] / total, rationale=f"{self.k} nearest RAG commands vote {style}",
+                    backend=self.backend_id, retrieved=retrieved, latency_ms=per,
+                    probabilities={k: v / total for k, v in votes.items()},
                 )
             )  # fmt: skip
         return out

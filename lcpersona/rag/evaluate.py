@@ -62,17 +62,33 @@ def evaluate_set(
 
 
 def format_table(rows: Sequence[EvalRow]) -> str:
-    """Set | Backend | Zero-shot | RAG | Gain, like the paper's Table."""
+    """The paper's layout for LLM backends (Set | Backend | Zero-shot | RAG | Gain), and the
+    embedded backend's own rows apart (Set | Zero-shot | Retrieval | Supervised): its supervised
+    classifier is not the paper's RAG experiment."""
     cells: dict[tuple[str, str], dict[str, float]] = {}
     for r in rows:
         cells.setdefault((r.set, r.backend), {})[r.mode] = r.accuracy
-    lines = [f"{'Set':<10} {'Backend':<44} {'Zero-shot':>9} {'RAG':>7} {'Gain':>6}"]
-    for (s, b), m in cells.items():
-        zs, rag = m.get("zero-shot"), m.get("rag")
-        gain = f"{rag - zs:+.1f}" if zs is not None and rag is not None else ""
-        zs_s = f"{zs:.1f}%" if zs is not None else "-"
-        rag_s = f"{rag:.1f}%" if rag is not None else "-"
-        lines.append(f"{s:<10} {b[:44]:<44} {zs_s:>9} {rag_s:>7} {gain:>6}")
+
+    def pct(v: float | None) -> str:
+        return f"{v:.1f}%" if v is not None else "-"
+
+    lines: list[str] = []
+    llm = {k: m for k, m in cells.items() if k[1] != "embedded"}
+    if llm:
+        lines.append(f"{'Set':<10} {'Backend':<44} {'Zero-shot':>9} {'RAG':>7} {'Gain':>6}")
+        for (s, b), m in llm.items():
+            zs, rag = m.get("zero-shot"), m.get("rag")
+            gain = f"{rag - zs:+.1f}" if zs is not None and rag is not None else ""
+            lines.append(f"{s:<10} {b[:44]:<44} {pct(zs):>9} {pct(rag):>7} {gain:>6}")
+    emb = {k: m for k, m in cells.items() if k[1] == "embedded"}
+    if emb:
+        if lines:
+            lines.append("")
+        lines.append(f"{'Set':<10} {'embedded: zero-shot':>19} {'retrieval vote':>15} {'supervised':>11}")
+        for (s, _), m in emb.items():
+            lines.append(
+                f"{s:<10} {pct(m.get('zero-shot')):>19} {pct(m.get('retrieval')):>15} {pct(m.get('supervised')):>11}"
+            )
     return "\n".join(lines)
 
 

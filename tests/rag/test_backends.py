@@ -95,7 +95,7 @@ def test_non_json_answer_gets_one_repair_then_a_clear_error(embedded: EmbeddedCl
     assert "non-JSON answer" in info.value.cause
     # asked to, it falls back to the embedded backend and says so
     res = LLMClassifier(b, index=embedded.index, fallback=embedded).classify("I'm late for my flight")
-    assert res.backend == "embedded" and res.fallback_from == b.id and "unusable answer" in res.error
+    assert res.backend == "embedded (supervised)" and res.fallback_from == b.id and "unusable answer" in res.error
     assert res.style == "aggressive"
 
 

@@ -22,7 +22,11 @@ def test_classify_json_and_explain(env: dict[str, str]) -> None:
     res = runner.invoke(app, ["classify", "I'm late for my flight", "--json", "--explain"], env=env)
     assert res.exit_code == 0, res.output
     out = json.loads(res.output.strip().splitlines()[-1])
-    assert out["style"] == "aggressive" and out["level"] in {"L1", "L2", "L3"} and out["backend"] == "embedded"
+    assert (
+        out["style"] == "aggressive"
+        and out["level"] in {"L1", "L2", "L3"}
+        and out["backend"] == "embedded (supervised)"
+    )
     assert 0.5 < out["confidence"] <= 1.0 and len(out["retrieved"]) == 3
     assert out["retrieved"][0]["score"] >= out["retrieved"][2]["score"]
 
@@ -71,7 +75,15 @@ def test_unknown_backend_and_mode(env: dict[str, str]) -> None:
         res.exit_code == 2 and res.output.strip() == "Error: Unknown backend 'gpt'; allowed: embedded, openai, ollama."
     )
     res = runner.invoke(app, ["classify", "hurry", "--mode", "few-shot"], env=env)
-    assert res.exit_code == 2 and res.output.strip() == "Error: Unknown mode 'few-shot'; allowed: rag, zero-shot."
+    assert res.exit_code == 2 and res.output.strip() == (
+        "Error: Unknown mode 'few-shot' for the embedded backend; allowed: supervised, retrieval, zero-shot."
+    )
+    res = runner.invoke(app, ["classify", "hurry", "--mode", "rag"], env=env)  # rag needs an LLM
+    assert res.exit_code == 2 and "('rag' is an LLM prompted with retrieved examples" in res.output
+    res = runner.invoke(app, ["classify", "hurry", "--backend", "openai", "--mode", "retrieval"], env=env)
+    assert res.exit_code == 2 and res.output.strip() == (
+        "Error: Unknown mode 'retrieval' for an LLM backend; allowed: rag, zero-shot."
+    )
 
 
 def test_llm_down_without_and_with_fallback(env: dict[str, str]) -> None:
@@ -81,7 +93,8 @@ def test_llm_down_without_and_with_fallback(env: dict[str, str]) -> None:
     res = runner.invoke(app, [*args, "--fallback", "--json"], env=env)
     assert res.exit_code == 0
     out = json.loads(res.output.strip().splitlines()[-1])
-    assert out["backend"] == "embedded" and out["fallback_from"].startswith("openai:") and out["style"] == "aggressive"
+    assert out["backend"] == "embedded (supervised)" and out["fallback_from"].startswith("openai:")
+    assert out["style"] == "aggressive"
 
 
 def test_eval_writes_the_table_and_confusions(env: dict[str, str], tmp_path: Path) -> None:
@@ -89,13 +102,15 @@ def test_eval_writes_the_table_and_confusions(env: dict[str, str], tmp_path: Pat
     assert res.exit_code == 0, res.output
     rows = json.loads(res.output.strip().splitlines()[-1])
     acc = {(r["set"], r["mode"]): r["accuracy"] for r in rows}
-    assert acc[("explicit", "rag")] >= 97 and acc[("mixed", "rag")] >= 93 and acc[("implicit", "rag")] >= 88
-    assert all(acc[(s, "rag")] > acc[(s, "zero-shot")] for s in ("explicit", "mixed", "implicit"))
+    sup = {s: acc[(s, "supervised")] for s in ("explicit", "mixed", "implicit")}
+    assert sup["explicit"] >= 97 and sup["mixed"] >= 93 and sup["implicit"] >= 88
+    # the supervised classifier beats the retrieval vote, which beats the style descriptions
+    assert all(acc[(s, "supervised")] > acc[(s, "retrieval")] > acc[(s, "zero-shot")] for s in sup)
     import pandas as pd
 
     table = pd.read_csv(tmp_path / "eval.csv")
-    assert len(table) == 6 and set(table["mode"]) == {"zero-shot", "rag"}
-    conf = pd.read_csv(tmp_path / "confusion_implicit_rag_5.csv", index_col=0)
+    assert len(table) == 9 and set(table["mode"]) == {"zero-shot", "retrieval", "supervised"}
+    conf = pd.read_csv(tmp_path / "confusion_implicit_supervised_8.csv", index_col=0)
     assert int(conf.to_numpy().sum()) == 80
 
 
@@ -109,3 +124,23 @@ def test_drive_with_a_command(env: dict[str, str]) -> None:
     urgent = runner.invoke(app, ["drive", "--command", "I'm late for my flight", "--json"], env=env)
     fast = json.loads(urgent.output.strip().splitlines()[-1])
     assert fast["style"] == "aggressive" and fast["summary"]["T_lc_mean"] < out["summary"]["T_lc_mean"]
+
+
+def test_eval_text_keeps_the_embedded_rows_apart_from_the_papers_layout() -> None:
+    from lcpersona.rag.evaluate import EvalRow, format_table
+
+    def row(s: str, b: str, m: str, acc: float) -> EvalRow:
+        import pandas as pd
+
+        return EvalRow(s, b, m, 80, acc, float("nan"), pd.DataFrame(), 0, 1.0)
+
+    text = format_table(
+        [row("implicit", "embedded", "zero-shot", 61.3), row("implicit", "embedded", "retrieval", 87.5),
+         row("implicit", "embedded", "supervised", 96.2), row("implicit", "openai:m", "zero-shot", 70.0),
+         row("implicit", "openai:m", "rag", 80.0)]
+    )  # fmt: skip
+    lines = text.splitlines()
+    assert lines[0].split() == ["Set", "Backend", "Zero-shot", "RAG", "Gain"]
+    assert lines[1].split() == ["implicit", "openai:m", "70.0%", "80.0%", "+10.0"]
+    assert lines[3].split() == ["Set", "embedded:", "zero-shot", "retrieval", "vote", "supervised"]
+    assert lines[4].split() == ["implicit", "61.3%", "87.5%", "96.2%"]

@@ -47,7 +47,7 @@ def test_vectors_are_normalised_and_retrieval_is_cosine(embedded: EmbeddedClassi
 
 @pytest.mark.parametrize("name", EVAL_SETS)
 def test_embedded_default_meets_the_accuracy_targets(name: str, embedded: EmbeddedClassifier) -> None:
-    row = evaluate_set(name, load_eval_set(name), embedded.classify_batch, backend="embedded", mode="rag")
+    row = evaluate_set(name, load_eval_set(name), embedded.classify_batch, backend="embedded", mode="supervised")
     assert row.accuracy >= TARGETS[name], row.confusion
     assert int(row.confusion.to_numpy().sum()) == 80
 
@@ -56,7 +56,7 @@ def test_rag_beats_zero_shot(embedded: EmbeddedClassifier) -> None:
     zs = ZeroShotEmbeddingClassifier(embedded.embedder)
     ev = load_eval_set("implicit")
     a = evaluate_set("implicit", ev, zs.classify_batch, backend="embedded", mode="zero-shot").accuracy
-    b = evaluate_set("implicit", ev, embedded.classify_batch, backend="embedded", mode="rag").accuracy
+    b = evaluate_set("implicit", ev, embedded.classify_batch, backend="embedded", mode="supervised").accuracy
     assert b > a + 10
 
 
@@ -64,7 +64,7 @@ def test_classifier_is_deterministic_and_explains(embedded: EmbeddedClassifier) 
     a = embedded.classify("I'm late for my flight")
     b = embedded.classify("I'm late for my flight")
     assert (a.style, a.level, a.confidence) == (b.style, b.level, b.confidence)
-    assert a.style == "aggressive" and a.backend == "embedded"
+    assert a.style == "aggressive" and a.backend == "embedded (supervised)"
     assert len(a.retrieved) == 3 and sum(a.probabilities.values()) == pytest.approx(1.0)
     assert embedded.classify("My baby is asleep in the back").style == "conservative"
     with pytest.raises(RagError, match="The command is empty"):

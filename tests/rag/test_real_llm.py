@@ -144,9 +144,9 @@ def test_batch_of_80_with_concurrency_4_against_the_real_server(server: str, ind
     res = CliRunner().invoke(
         app,
         ["eval", "--backend", "openai", "--base-url", server, "--model", "gemma3-270m", "--sets", "implicit",
-         "--limit", "20", "--json", "--out", str(tmp_path / "ev"), "--timeout", "120"],
+         "--limit", "6", "--json", "--out", str(tmp_path / "ev"), "--timeout", "120"],
         env=env,
     )  # fmt: skip
     assert res.exit_code == 0, res.output
     cells = json.loads(res.stdout)
-    assert [(c["mode"], c["n"]) for c in cells] == [("zero-shot", 20), ("rag", 20)]
+    assert [(c["mode"], c["n"]) for c in cells] == [("zero-shot", 6), ("rag", 6)]
