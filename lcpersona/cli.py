@@ -887,7 +887,7 @@ def eval(
     """Accuracy on the evaluation sets, zero-shot vs RAG, like the paper's accuracy table."""
     from lcpersona.errors import RagError
     from lcpersona.files import prepare_output_dir
-    from lcpersona.rag.dataset import EVAL_SETS, HOLDOUT, load_eval_set
+    from lcpersona.rag.dataset import EVAL_SETS, HOLDOUT, INDEPENDENT, load_eval_set
     from lcpersona.rag.evaluate import evaluate_set, format_table, write_results
 
     if feedback:
@@ -917,7 +917,7 @@ def eval(
         raise RagError(f"--modes {modes!r} names no mode; allowed: {', '.join(allowed)}.")
     mode_list = [_mode(backend, m) for m in mode_list]
     if not set_list:
-        raise RagError(f"--sets {sets!r} names no set; allowed: {', '.join((*EVAL_SETS, HOLDOUT))}.")
+        raise RagError(f"--sets {sets!r} names no set; allowed: {', '.join((*EVAL_SETS, HOLDOUT, INDEPENDENT))}.")
     prepare_output_dir(out, what="evaluation output folder")
     for mode in mode_list:
         clf = _interpreter(backend, mode, model, base_url, 3, False, timeout)

@@ -170,19 +170,30 @@ class EmbeddedClassifier:
         settings = {"c_embed": C_EMBED, "c_tfidf": C_TFIDF, "embed_weight": EMBED_WEIGHT, "cue_weight": CUE_WEIGHT}
 
         def fit() -> TwoHeads:
+            from lcpersona.rag.crossval import grouped_cv
+
             heads = TwoHeads(
                 c_embed=C_EMBED, c_tfidf=C_TFIDF, embed_weight=EMBED_WEIGHT, random_state=self.random_state
             )
-            return heads.fit(texts, self.index.vectors, y, extra=CUE_WEIGHT * cue_features(texts))
+            heads.fit(texts, self.index.vectors, y, extra=CUE_WEIGHT * cue_features(texts))
+            # confidences calibrated on held-out folds: the temperature of the grouped cross-validation
+            heads.temperature = grouped_cv(self.items, self.index.vectors, random_state=self.random_state).temperature
+            return heads
 
-        key = model_key(texts, y, embedder=self.embedder.id, random_state=self.random_state, **settings)
+        key = model_key(
+            texts, y, embedder=self.embedder.id, random_state=self.random_state, calibrated=True, **settings
+        )
         self._heads = cached_heads("embedded_heads", key, fit, cache_dir)
         self.classes = self._heads.classes
 
     def probabilities(self, texts: Sequence[str], vectors: np.ndarray | None = None) -> np.ndarray:
-        """(n, 3) class probabilities in ``self.classes`` order."""
+        """(n, 3) class probabilities in ``self.classes`` order, calibrated: temperature-scaled with
+        the temperature of the grouped cross-validation (:mod:`lcpersona.rag.crossval`)."""
+        from lcpersona.rag.crossval import temperature_scale
+
         vec = self.embedder.encode(texts) if vectors is None else vectors
-        return self._heads.predict_proba(texts, vec, extra=CUE_WEIGHT * cue_features(texts))
+        raw = self._heads.predict_proba(texts, vec, extra=CUE_WEIGHT * cue_features(texts))
+        return temperature_scale(raw, self._heads.temperature)
 
     def classify(self, text: str) -> Interpretation:
         return self.classify_batch([text])[0]

@@ -20,6 +20,7 @@ from lcpersona.params import Style
 __all__ = [
     "EVAL_SETS",
     "HOLDOUT",
+    "INDEPENDENT",
     "Command",
     "dataset_hash",
     "length_bucket",
@@ -31,6 +32,9 @@ __all__ = [
 EVAL_SETS: tuple[str, ...] = ("explicit", "mixed", "implicit")
 #: A blind set of 60 (written without looking at the classifier's outputs), reported beside the three.
 HOLDOUT = "holdout"
+#: 72 commands in other voices and registers (negations, sarcasm, British/American, indirect),
+#: written before any tuning for them.
+INDEPENDENT = "independent"
 _DIFFICULTY = {"e": "easy", "m": "medium", "h": "hard"}
 
 
@@ -148,12 +152,12 @@ def load_rag_dataset(extra: Iterable[str | Path] = ()) -> list[Command]:
 
 
 def load_eval_set(name: str) -> list[Command]:
-    """One of the evaluation sets: "explicit", "mixed" or "implicit" (80 commands each), or
-    "holdout" (60 blind commands)."""
-    if name == HOLDOUT:
-        return _parse(_src("holdout.txt"), name="holdout.txt", style=None)
+    """One of the evaluation sets: "explicit", "mixed" or "implicit" (80 commands each),
+    "holdout" (59 blind commands) or "independent" (72 in other voices)."""
+    if name in (HOLDOUT, INDEPENDENT):
+        return _parse(_src(f"{name}.txt"), name=f"{name}.txt", style=None)
     if name not in EVAL_SETS:
-        raise RagError(f"Unknown evaluation set {name!r}; allowed: {', '.join((*EVAL_SETS, HOLDOUT))}.")
+        raise RagError(f"Unknown evaluation set {name!r}; allowed: {', '.join((*EVAL_SETS, HOLDOUT, INDEPENDENT))}.")
     items = _parse(_src("eval.txt"), name="eval.txt", style=None)
     if name == "mixed":
         return [c for c in items if c.situation.startswith("mixed-")]

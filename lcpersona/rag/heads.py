@@ -39,6 +39,8 @@ class TwoHeads:
         self.embed_weight = embed_weight
         self.random_state = random_state
         self.classes: list[str] = []
+        #: the calibration temperature of the probabilities (1: none), set by whoever calibrates
+        self.temperature = 1.0
 
     def fit(
         self, texts: Sequence[str], vectors: np.ndarray, y: Sequence[str], extra: np.ndarray | None = None
@@ -134,6 +136,7 @@ class CompiledHeads:
         self.meta = meta
         self.classes: list[str] = list(meta["classes"])
         self.embed_weight = float(meta["embed_weight"])
+        self.temperature = float(meta.get("temperature", 1.0))
         self._vec = [
             _Tfidf(dict(v["vocab"]), arrays[f"idf{i}"], str(v["analyzer"]), (int(v["ngram"][0]), int(v["ngram"][1])))
             for i, v in enumerate(meta["tfidf"])
@@ -155,7 +158,8 @@ class CompiledHeads:
                 raise RagError("CompiledHeads needs a multinomial head with one row per class (3 or more classes).")
             arrays[f"coef_{name}"] = np.asarray(lr.coef_, dtype=np.float64)
             arrays[f"intercept_{name}"] = np.asarray(lr.intercept_, dtype=np.float64)
-        meta = {"format": cls.FORMAT, "classes": heads.classes, "embed_weight": heads.embed_weight, "tfidf": tfidf_meta}
+        meta = {"format": cls.FORMAT, "classes": heads.classes, "embed_weight": heads.embed_weight, "tfidf": tfidf_meta,
+                "temperature": float(heads.temperature)}  # fmt: skip
         return cls(arrays, meta)
 
     def predict_proba(self, texts: Sequence[str], vectors: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
@@ -212,7 +216,7 @@ def model_key(texts: Sequence[str], labels: Sequence[str], **settings: Any) -> d
     for t, y in zip(texts, labels, strict=True):
         h.update(f"{t}\t{y}\n".encode())
     code = hashlib.sha256()
-    for module in ("features.py", "heads.py"):
+    for module in ("features.py", "heads.py", "crossval.py"):
         code.update((resources.files("lcpersona") / "rag" / module).read_bytes())
     return {"data": h.hexdigest()[:16], "code": code.hexdigest()[:16], **settings}
 

@@ -1,0 +1,200 @@
+"""Grouped cross-validation of the supervised classifier on the RAG set, and its calibration.
+
+- **Groups.** Near-paraphrases must never sit on both sides of a split: RAG commands whose MiniLM
+  cosine is >= ``GROUP_COSINE`` (0.8) are joined, and each connected component is one group.
+  Groups go to folds largest first, each to the fold with the fewest commands (so folds stay
+  even), deterministically.
+- **Per fold**: the heads are fitted on the other folds and predict the held-out commands, so every
+  command gets one out-of-fold probability vector.
+- **Calibration**: one temperature T for the probabilities (p_c proportional to p_c^(1/T)) that
+  minimises the out-of-fold negative log-likelihood; reported with the expected calibration error
+  (ECE, 10 equal-width confidence bins) before and after, and a reliability diagram.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lcpersona.rag.dataset import Command
+
+__all__ = [
+    "GROUP_COSINE",
+    "CrossValidation",
+    "calibrate",
+    "expected_calibration_error",
+    "group_folds",
+    "paraphrase_groups",
+]
+
+GROUP_COSINE = 0.8
+N_BINS = 10
+
+
+def paraphrase_groups(vectors: np.ndarray, threshold: float = GROUP_COSINE) -> np.ndarray:
+    """Group id per row: connected components of the graph cosine >= ``threshold``."""
+    n = len(vectors)
+    parent = list(range(n))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    sims = vectors @ vectors.T
+    rows, cols = np.nonzero(np.triu(sims >= threshold, k=1))
+    for a, b in zip(rows.tolist(), cols.tolist(), strict=True):
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    roots = [find(i) for i in range(n)]
+    ids = {r: k for k, r in enumerate(dict.fromkeys(roots))}
+    return np.array([ids[r] for r in roots])
+
+
+def group_folds(groups: np.ndarray, folds: int = 5) -> np.ndarray:
+    """Fold id per row: whole groups, largest first, each to the currently smallest fold."""
+    sizes = np.bincount(groups)
+    order = sorted(range(len(sizes)), key=lambda g: (-int(sizes[g]), g))
+    load = [0] * folds
+    fold_of_group = np.zeros(len(sizes), dtype=int)
+    for g in order:
+        f = min(range(folds), key=lambda k: (load[k], k))
+        fold_of_group[g] = f
+        load[f] += int(sizes[g])
+    return np.asarray(fold_of_group[groups])
+
+
+def temperature_scale(probs: np.ndarray, t: float) -> np.ndarray:
+    logp = np.log(np.clip(probs, 1e-12, 1.0)) / t
+    logp -= logp.max(axis=1, keepdims=True)
+    e = np.exp(logp)
+    return np.asarray(e / e.sum(axis=1, keepdims=True))
+
+
+def calibrate(probs: np.ndarray, labels: np.ndarray) -> float:
+    """The temperature that minimises the negative log-likelihood of ``labels`` (column indices)."""
+    from scipy.optimize import minimize_scalar
+
+    def nll(log_t: float) -> float:
+        p = temperature_scale(probs, float(np.exp(log_t)))
+        return float(-np.mean(np.log(np.clip(p[np.arange(len(labels)), labels], 1e-12, 1.0))))
+
+    res = minimize_scalar(nll, bounds=(np.log(0.05), np.log(20.0)), method="bounded")
+    return float(np.exp(res.x))
+
+
+def expected_calibration_error(
+    probs: np.ndarray, labels: np.ndarray, bins: int = N_BINS
+) -> tuple[float, list[dict[str, float]]]:
+    """ECE (the confidence-weighted gap between confidence and accuracy over equal-width bins) and
+    the per-bin table (for a reliability diagram)."""
+    conf = probs.max(axis=1)
+    correct = probs.argmax(axis=1) == labels
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    table, ece = [], 0.0
+    for lo, hi in itertools.pairwise(edges):
+        sel = (conf > lo) & (conf <= hi) if lo > 0 else (conf >= lo) & (conf <= hi)
+        if not sel.any():
+            continue
+        acc, mean_conf, share = float(correct[sel].mean()), float(conf[sel].mean()), float(sel.mean())
+        ece += share * abs(acc - mean_conf)
+        table.append(
+            {"low": float(lo), "high": float(hi), "n": int(sel.sum()), "confidence": mean_conf, "accuracy": acc}
+        )
+    return float(ece), table
+
+
+@dataclass(frozen=True, eq=False)
+class CrossValidation:
+    """Out-of-fold results of the grouped cross-validation (see the module docstring)."""
+
+    classes: list[str]
+    labels: np.ndarray
+    probabilities: np.ndarray
+    folds: np.ndarray
+    groups: np.ndarray
+    temperature: float
+
+    @property
+    def accuracy(self) -> float:
+        return float(np.mean(self.probabilities.argmax(axis=1) == self.labels))
+
+    def recall(self) -> dict[str, float]:
+        pred = self.probabilities.argmax(axis=1)
+        return {c: float(np.mean(pred[self.labels == k] == k)) for k, c in enumerate(self.classes)}
+
+    def summary(self) -> dict[str, Any]:
+        ece_raw, _ = expected_calibration_error(self.probabilities, self.labels)
+        cal = temperature_scale(self.probabilities, self.temperature)
+        ece_cal, table = expected_calibration_error(cal, self.labels)
+        return {
+            "grouped_cv_accuracy": round(100 * self.accuracy, 1),
+            "recall": {k: round(100 * v, 1) for k, v in self.recall().items()},
+            "folds": int(self.folds.max()) + 1,
+            "groups": int(self.groups.max()) + 1,
+            "n": len(self.labels),
+            "temperature": round(self.temperature, 4),
+            "ece_before": round(ece_raw, 4),
+            "ece_after": round(ece_cal, 4),
+            "reliability": table,
+        }
+
+    def plot(self, path: str | Path) -> Path:
+        """The reliability diagram: accuracy against confidence per bin, before and after."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from lcpersona.files import save_figure
+
+        fig, ax = plt.subplots(figsize=(5, 5))
+        ax.plot([0, 1], [0, 1], "--", color="0.5", lw=1, label="perfect calibration")
+        for probs, name in ((self.probabilities, "raw"), (temperature_scale(self.probabilities, self.temperature),
+                                                          f"T = {self.temperature:.2f}")):  # fmt: skip
+            ece, table = expected_calibration_error(probs, self.labels)
+            ax.plot(
+                [b["confidence"] for b in table], [b["accuracy"] for b in table], "o-", label=f"{name} (ECE {ece:.3f})"
+            )
+        ax.set_xlabel("confidence")
+        ax.set_ylabel("accuracy (out of fold)")
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        ax.set_title("Supervised classifier, grouped 5-fold CV on the RAG set")
+        fig.tight_layout()
+        return save_figure(fig, path)
+
+
+def grouped_cv(
+    items: Sequence[Command], vectors: np.ndarray, *, folds: int = 5, random_state: int = 0
+) -> CrossValidation:
+    """Grouped cross-validation of the supervised classifier's heads on ``items`` (with their
+    embedding ``vectors``)."""
+    from lcpersona.rag.classifier import C_EMBED, C_TFIDF, CUE_WEIGHT, EMBED_WEIGHT
+    from lcpersona.rag.features import cue_features
+    from lcpersona.rag.heads import TwoHeads
+
+    texts = np.array([c.text for c in items], dtype=object)
+    styles = np.array([c.style for c in items])
+    classes = sorted(set(styles.tolist()))
+    labels = np.array([classes.index(s) for s in styles])
+    groups = paraphrase_groups(vectors)
+    fold = group_folds(groups, folds)
+    cues = CUE_WEIGHT * cue_features(list(texts))
+    probs = np.zeros((len(items), len(classes)))
+    for f in range(folds):
+        train, test = fold != f, fold == f
+        heads = TwoHeads(c_embed=C_EMBED, c_tfidf=C_TFIDF, embed_weight=EMBED_WEIGHT, random_state=random_state)
+        heads.fit(list(texts[train]), vectors[train], styles[train].tolist(), extra=cues[train])
+        p = heads.predict_proba(list(texts[test]), vectors[test], extra=cues[test])
+        probs[np.flatnonzero(test)] = p[:, [heads.classes.index(c) for c in classes]]
+    return CrossValidation(classes, labels, probs, fold, groups, calibrate(probs, labels))
