@@ -931,7 +931,11 @@ def eval(
     path = write_results(rows, out)
     if as_json:
         typer.echo(json.dumps([{"set": r.set, "backend": r.backend, "mode": r.mode, "n": r.n,
-                                "accuracy": round(r.accuracy, 2), "level_accuracy": round(r.level_accuracy, 2)}
+                                "accuracy": round(r.accuracy, 2), "level_accuracy": round(r.level_accuracy, 2),
+                                "level_macro_f1": round(r.levels["macro_f1"], 3),
+                                "always_L2_accuracy": round(r.levels["always_L2_accuracy"], 2),
+                                "always_L2_macro_f1": round(r.levels["always_L2_macro_f1"], 3),
+                                "uncertain": r.uncertain}
                                for r in rows]))  # fmt: skip
         return
     typer.echo(format_table(rows))

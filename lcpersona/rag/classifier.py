@@ -231,7 +231,9 @@ class EmbeddedClassifier:
                     )
                 )  # fmt: skip
                 continue
-            level = intensity_cue(text) or _neighbour_level(hits, style) or Level.L2.value
+            # the level from intensity words only: the retrieved examples' level vote scored below always-L2
+            # on the RAG set (leave-one-out 76.7 % against 81.0 %; intensity words alone 85.6 %)
+            level = intensity_cue(text) or Level.L2.value
             same = [h for h in hits if h[0].style == style]
             why = (
                 "closest examples: " + "; ".join(f"'{h[0].text}' ({h[0].style})" for h in hits[:2])

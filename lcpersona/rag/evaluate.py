@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +14,7 @@ from lcpersona.files import atomic_write_text, prepare_output_dir
 from lcpersona.rag.classifier import Interpretation
 from lcpersona.rag.dataset import Command
 
-__all__ = ["STYLES", "EvalRow", "evaluate_set", "format_table", "write_results"]
+__all__ = ["STYLES", "EvalRow", "evaluate_set", "format_table", "macro_f1", "write_results"]
 
 STYLES = ("aggressive", "normal", "conservative")
 
@@ -33,6 +33,8 @@ class EvalRow:
     confusion: pd.DataFrame
     fallbacks: int
     latency_ms: float
+    levels: dict[str, float] = field(default_factory=dict)
+    uncertain: int = 0
 
 
 def evaluate_set(
@@ -54,11 +56,33 @@ def evaluate_set(
     conf = pd.DataFrame(counts, index=pd.Index(STYLES, name="true"), columns=pd.Index(STYLES, name="predicted"))
     with_level = [(c, r) for c, r in zip(items, res, strict=True) if c.level]
     lvl = 100.0 * float(np.mean([r.level == c.level for c, r in with_level])) if with_level else float("nan")
+    truth_l = [c.level for c, _ in with_level]
+    levels = {
+        "n": len(with_level),
+        "accuracy": lvl,
+        "macro_f1": macro_f1(truth_l, [r.level for _, r in with_level]),
+        "always_L2_accuracy": 100.0 * float(np.mean([t == "L2" for t in truth_l])) if truth_l else float("nan"),
+        "always_L2_macro_f1": macro_f1(truth_l, ["L2"] * len(truth_l)),
+    }
     return EvalRow(
         set=name, backend=backend, mode=mode, n=len(items),
         accuracy=100.0 * float(np.mean([t == p for t, p in zip(truth, pred, strict=True)])),
         level_accuracy=lvl, confusion=conf, fallbacks=sum(1 for r in res if r.fallback_from), latency_ms=wall,
+        levels=levels, uncertain=sum(1 for r in res if getattr(r, "uncertain", False)),
     )  # fmt: skip
+
+
+def macro_f1(truth: Sequence[str], pred: Sequence[str], labels: Sequence[str] = ("L1", "L2", "L3")) -> float:
+    """Macro-averaged F1 over ``labels`` (a label absent from both truth and prediction scores 0)."""
+    if not truth:
+        return float("nan")
+    scores = []
+    for lab in labels:
+        tp = sum(t == lab and p == lab for t, p in zip(truth, pred, strict=True))
+        fp = sum(t != lab and p == lab for t, p in zip(truth, pred, strict=True))
+        fn = sum(t == lab and p != lab for t, p in zip(truth, pred, strict=True))
+        scores.append(0.0 if tp == 0 else 2 * tp / (2 * tp + fp + fn))
+    return float(np.mean(scores))
 
 
 def format_table(rows: Sequence[EvalRow]) -> str:
@@ -104,6 +128,10 @@ def write_results(rows: Sequence[EvalRow], out: str | Path) -> Path:
                 "n": r.n,
                 "accuracy": round(r.accuracy, 2),
                 "level_accuracy": round(r.level_accuracy, 2),
+                "level_macro_f1": round(r.levels.get("macro_f1", float("nan")), 3),
+                "always_L2_accuracy": round(r.levels.get("always_L2_accuracy", float("nan")), 2),
+                "always_L2_macro_f1": round(r.levels.get("always_L2_macro_f1", float("nan")), 3),
+                "uncertain": r.uncertain,
                 "fallbacks": r.fallbacks,
                 "latency_ms": round(r.latency_ms, 2),
             }

@@ -144,3 +144,17 @@ def test_eval_text_keeps_the_embedded_rows_apart_from_the_papers_layout() -> Non
     assert lines[1].split() == ["implicit", "openai:m", "70.0%", "80.0%", "+10.0"]
     assert lines[3].split() == ["Set", "embedded:", "zero-shot", "retrieval", "vote", "supervised"]
     assert lines[4].split() == ["implicit", "61.3%", "87.5%", "96.2%"]
+
+
+def test_levels_against_the_always_L2_baseline(env: dict[str, str], tmp_path: Path) -> None:
+    sets = "explicit,mixed,implicit,holdout,independent"
+    res = runner.invoke(
+        app, ["eval", "--sets", sets, "--modes", "supervised", "--json", "--out", str(tmp_path)], env=env
+    )
+    assert res.exit_code == 0, res.output
+    rows = {r["set"]: r for r in json.loads(res.stdout)}
+    assert set(rows) == set(sets.split(","))
+    for r in rows.values():  # macro-F1 beats always answering L2 everywhere ...
+        assert r["level_macro_f1"] > r["always_L2_macro_f1"], r
+    for name in ("explicit", "holdout", "independent"):  # ... accuracy where L2 is not 89-92 % of the set
+        assert rows[name]["level_accuracy"] > rows[name]["always_L2_accuracy"], rows[name]
