@@ -4,10 +4,12 @@ as traffic, the planning problem's initial state as the ego's, and the ego's dri
 - **Road.** The ego's lanelet (by its initial position) and its successors form the route; at each
   route lanelet the same-direction lanes are counted from the leftmost; the route keeps the
   leftmost ``n`` lanes that exist all along it (as lcpersona's SUMO import does), and the
-  reference line is the centre line of the rightmost of them, joined across the lanelets.
+  reference line is the centre line of the rightmost of them, joined across the lanelets and
+  smoothed (a cubic smoothing spline, 2 cm rms residual: recorded lanelets have corners that would
+  each be a steering step).
   lcpersona's lanes are of one width: the mean spacing of the lane centres (the median over the
   route), so every lane centre sits where CommonRoad's is, up to the lanes' width differences
-  (A9: lanes of 4.0 and 3 x 3.5 m, spacing 3.59 m, centres within 0.17 m). Speed limits: the
+  (A9: lanes of 4.0 and 3 x 3.5 m, spacing 3.60 m, centres within 0.33 m). Speed limits: the
   lanelets' ``MAX_SPEED`` signs (the route's lowest per lanelet), else the ego's initial speed.
 - **Traffic.** Every dynamic obstacle replays its recorded trajectory, linearly interpolated to
   the control rate and projected into the road's Frenet frame; an obstacle exists from its
@@ -211,6 +213,33 @@ def _route(net: Any, start: Any) -> list[Any]:
     return chain
 
 
+#: Recorded lanelets are polylines with corners of up to ~2 degrees every 10-30 m; driven as they are,
+#: every corner is a steering step (a 3 m/s^2 lateral jolt at 25 m/s). The reference line is a
+#: smoothing spline through them instead (as Apollo smooths its reference lines), kept within
+#: this distance of the recorded centre line [m].
+SMOOTHING_TOLERANCE = 0.02
+
+
+def _smooth_centre_line(xy: np.ndarray) -> np.ndarray:
+    """A cubic smoothing spline through the centre-line vertices (densified to every 2 m), with
+    an rms residual of ``SMOOTHING_TOLERANCE``, sampled every metre."""
+    from scipy.interpolate import splev, splprep
+
+    seg = np.hypot(*np.diff(xy, axis=0).T)
+    keep = np.concatenate([[True], seg > 1e-6])
+    xy = xy[keep]
+    if len(xy) < 4:
+        return xy
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    # densify first, so the spline follows the straight segments and not only the vertices
+    dense_s = np.linspace(0.0, s[-1], max(int(s[-1] / 2.0), len(xy)))
+    dense = np.stack([np.interp(dense_s, s, xy[:, 0]), np.interp(dense_s, s, xy[:, 1])])
+    tck, _ = splprep(dense, u=dense_s, s=len(dense_s) * SMOOTHING_TOLERANCE**2, k=3)
+    out_s = np.linspace(0.0, s[-1], max(int(s[-1]), 2))
+    x, y = splev(out_s, tck)  # type: ignore[call-overload]
+    return np.stack([np.asarray(x), np.asarray(y)], axis=1)
+
+
 def load_commonroad(path: str | Path, *, planning_problem: int | None = None) -> CommonRoadScene:
     """Read a CommonRoad scenario file and build the road, traffic and ego start from it."""
     p = Path(path)
@@ -251,7 +280,7 @@ def load_commonroad(path: str | Path, *, planning_problem: int | None = None) ->
             widths.append(float(np.median(np.hypot(*(lane.left_vertices - lane.right_vertices).T))))
         lane_limits = [v for v in (_speed_limit(net, lane) for lane in lanes[:n_through]) if v is not None]
         limits.append(min(lane_limits) if lane_limits else None)
-    xy = np.vstack(pts)
+    xy = _smooth_centre_line(np.vstack(pts))
     ref = PolylineLine(xy[:, 0], xy[:, 1])
     width = float(np.median(widths))
     if n_through > 1:  # uniform lanes: the mean spacing of the lane centres (lanes of unequal width)

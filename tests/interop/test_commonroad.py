@@ -33,7 +33,7 @@ def test_the_lanelets_become_a_four_lane_road_along_the_egos_route() -> None:
     road, ego = scene.scenario.road, scene.scenario.ego
     assert scene.route == (442, 452, 462, 474, 486, 4241)  # the ego's (leftmost) lane to the end
     assert scene.reference == (436, 446, 456, 468, 480, 4226)  # the 4th lane from the left
-    assert road.n_lanes == 4 and road.lane_width == pytest.approx(10.77 / 3, abs=0.02)  # centre spacing
+    assert road.n_lanes == 4 and road.lane_width == pytest.approx(10.77 / 3, abs=0.03)  # centre spacing
     assert ego.lane == 3 and scene.scenario.duration == pytest.approx(6.0)
     assert scene.scenario.speed_limit == pytest.approx(27.78) and ego.cruise == pytest.approx(27.78)
     sc, pps = CommonRoadFileReader(str(A9)).open()
@@ -45,11 +45,11 @@ def test_the_lanelets_become_a_four_lane_road_along_the_egos_route() -> None:
     for rid in scene.reference:
         cv = net.find_lanelet_by_id(rid).center_vertices
         ls = [road.reference.to_sl(float(x), float(y))[1] for x, y in cv[1:-1]]
-        assert max(abs(v) for v in ls) < 0.05
+        assert max(abs(v) for v in ls) < 0.12  # the smoothed reference (corners of the recording cut)
     for lid in scene.route[:-1]:
         cv = net.find_lanelet_by_id(lid).center_vertices
         ls = [road.reference.to_sl(float(x), float(y))[1] for x, y in cv[1:-1]]
-        assert np.allclose(ls, road.lane_center(3), atol=0.05)  # the ego's lane is lane 3
+        assert np.allclose(ls, road.lane_center(3), atol=0.15)  # the ego's lane is lane 3
     assert len(scene.tracks) == 9 and {t.name for t in scene.tracks} >= {"O3539", "O3605"}
 
 
@@ -139,3 +139,21 @@ def test_commonroad_errors_are_one_line(tmp_path: Path) -> None:
     )
     res = runner.invoke(app, ["drive", "--commonroad", str(tmp_path / "none.xml")])
     assert res.exit_code == 2 and res.stderr.strip() == f"Error: {tmp_path / 'none.xml'}: no such CommonRoad file."
+
+
+def test_the_smoothed_reference_follows_the_recording_and_the_drive_is_smooth(tmp_path: Path) -> None:
+    """The recorded lanelets have corners of up to 2 degrees; driven as they were, each was a
+    steering step (a 3 m/s^2 jolt). The smoothed reference keeps to the centre line."""
+    import pandas as pd
+    from commonroad.common.file_reader import CommonRoadFileReader
+
+    scene = load_commonroad(A9)
+    ref = scene.scenario.road.reference
+    sc, _ = CommonRoadFileReader(str(A9)).open()
+    dev = [abs(ref.to_sl(float(x), float(y))[1]) for rid in scene.reference
+           for x, y in sc.lanelet_network.find_lanelet_by_id(rid).center_vertices[1:-1]]  # fmt: skip
+    assert max(dev) < 0.12, max(dev)
+    res = runner.invoke(app, ["drive", "--commonroad", str(A9), "--json", "--out", str(tmp_path / "r")])
+    assert res.exit_code == 0, res.output
+    trace = pd.read_csv(tmp_path / "r" / "trace.csv")
+    assert trace["a_y"].abs().max() < 1.5  # no lane change completes in the 6 s: no jolts either
