@@ -222,32 +222,15 @@ def model_key(texts: Sequence[str], labels: Sequence[str], **settings: Any) -> d
 
 
 def cached_heads(name: str, key: dict[str, Any], fit: Any, cache_dir: str | Path | None = None) -> CompiledHeads:
-    """The compiled heads cached as ``cache_dir/<name>.npz`` under ``key`` (with ``<name>.json``);
-    ``fit()`` (returning a fitted :class:`TwoHeads`) runs only when the cache is missing, stale or
-    damaged. An unwritable cache costs only the refit."""
-    import hashlib
-    import logging
-    import zipfile
+    """The compiled heads cached as ``cache_dir/<name>-<embedder>.npz`` under ``key``
+    (:func:`lcpersona.rag.index.cached`); ``fit()`` (returning a fitted :class:`TwoHeads`) runs
+    only when the cache is missing, stale or damaged."""
+    from lcpersona.rag.index import cached, default_cache_dir, embedder_tag
 
-    from lcpersona.errors import OutputError
-    from lcpersona.files import atomic_write_text, prepare_output_dir
-    from lcpersona.rag.index import default_cache_dir
-
-    d = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    tag = hashlib.sha256(str(key.get("embedder", "")).encode()).hexdigest()[:8]
-    meta_path, data_path = d / f"{name}-{tag}.json", d / f"{name}-{tag}.npz"
-    want = {**key, "format": CompiledHeads.FORMAT}
-    try:
-        if json.loads(meta_path.read_text(encoding="utf-8")) == want:
-            return CompiledHeads.load(data_path)
-    except (OSError, ValueError, KeyError, RagError, EOFError, zipfile.BadZipFile):
-        pass  # missing, stale or damaged: fit again
-    compiled = CompiledHeads.from_heads(fit())
-    try:
-        prepare_output_dir(d, what="cache folder")
-        meta_path.unlink(missing_ok=True)
-        compiled.save(data_path)
-        atomic_write_text(meta_path, json.dumps(want))
-    except (OutputError, OSError) as exc:
-        logging.getLogger(__name__).warning("the %s heads are not cached: %s", name, exc)
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    tag = embedder_tag(str(key.get("embedder", "")))
+    compiled: CompiledHeads = cached(
+        folder, f"{name}-{tag}", ".npz", {**key, "format": CompiledHeads.FORMAT}, load=CompiledHeads.load,
+        build=lambda: CompiledHeads.from_heads(fit()), save=lambda value, path: value.save(path), what=f"{name} heads",
+    )  # fmt: skip
     return compiled

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,16 +19,18 @@ from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir
 from lcpersona.rag.dataset import Command, dataset_hash
 from lcpersona.rag.embedder import Embedder, Matrix
 
-__all__ = ["Hit", "RagIndex", "cached_embeddings", "default_cache_dir", "embedder_tag"]
+__all__ = ["Hit", "RagIndex", "cached", "cached_embeddings", "default_cache_dir", "embedder_tag"]
 
 log = logging.getLogger(__name__)
 
 
-def embedder_tag(embedder: Embedder) -> str:
-    """A short name of the embedder for cache file names (each embedder keeps its own caches)."""
+def embedder_tag(embedder: Embedder | str) -> str:
+    """A short name of the embedder (or of its id) for cache file names: each embedder keeps its
+    own caches."""
     import hashlib
 
-    return hashlib.sha256(embedder.id.encode()).hexdigest()[:8]
+    ident = embedder if isinstance(embedder, str) else embedder.id
+    return hashlib.sha256(ident.encode()).hexdigest()[:8]
 
 
 def default_cache_dir() -> Path:
@@ -127,33 +130,52 @@ def _read_cached(meta_path: Path, index_path: Path, want: dict[str, Any]) -> Mat
     return vectors
 
 
+def cached(
+    folder: Path, stem: str, suffix: str, want: dict[str, Any], *, load: Any, build: Any, save: Any, what: str
+) -> Any:
+    """The artefact cached as ``folder/<stem><suffix>`` with ``folder/<stem>.json`` describing it:
+    ``load(path)`` when the description equals ``want`` (None or an exception from it: damaged),
+    else ``build()``, written by ``save(value, path)`` and then its description (last, so a
+    description always belongs to a whole file). An unwritable cache costs only the rebuild."""
+    meta_path, data_path = folder / f"{stem}.json", folder / f"{stem}{suffix}"
+    try:
+        if json.loads(meta_path.read_text(encoding="utf-8")) == want:
+            value = load(data_path)
+            if value is not None:
+                return value
+    except (OSError, ValueError, KeyError, EOFError, RagError, zipfile.BadZipFile):
+        pass  # missing, stale or damaged: build again
+    value = build()
+    try:
+        prepare_output_dir(folder, what="cache folder")
+        meta_path.unlink(missing_ok=True)
+        save(value, data_path)
+        atomic_write_text(meta_path, json.dumps(want))
+    except (OutputError, OSError) as exc:
+        log.warning("the %s is not cached: %s", what, exc)
+    return value
+
+
 def cached_embeddings(
     texts: Sequence[str], embedder: Embedder, name: str, cache_dir: str | Path | None = None
 ) -> Matrix:
-    """``embedder.encode(texts)``, kept in ``cache_dir/<name>.npy`` (with ``<name>.json`` naming
-    the texts' hash and the embedder) so later starts skip the encoding; a missing, stale or
-    damaged cache is rebuilt, an unwritable one costs only the rebuild."""
+    """``embedder.encode(texts)``, kept in ``cache_dir/<name>-<embedder>.npy`` (:func:`cached`,
+    keyed by the texts' hash and the embedder) so later starts skip the encoding."""
     import hashlib
 
-    d = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    tag = embedder_tag(embedder)
-    meta_path, data_path = d / f"{name}-{tag}.json", d / f"{name}-{tag}.npy"
     digest = hashlib.sha256("\n".join(texts).encode()).hexdigest()[:16]
     want = {"texts_hash": digest, "embedder": embedder.id, "n": len(texts), "dim": embedder.dim}
-    try:
-        if json.loads(meta_path.read_text(encoding="utf-8")) == want:
-            vectors = np.load(data_path, allow_pickle=False)
-            if vectors.shape == (len(texts), embedder.dim) and np.all(np.isfinite(vectors)):
-                return np.ascontiguousarray(vectors, dtype=np.float32)
-    except (OSError, ValueError):
-        pass
-    vectors = embedder.encode(texts)
-    try:
-        prepare_output_dir(d, what="cache folder")
-        meta_path.unlink(missing_ok=True)
-        with atomic_path(data_path) as tmp, open(tmp, "wb") as fh:
+
+    def load(path: Path) -> Matrix | None:
+        vectors = np.load(path, allow_pickle=False)
+        ok = vectors.shape == (len(texts), embedder.dim) and bool(np.all(np.isfinite(vectors)))
+        return np.ascontiguousarray(vectors, dtype=np.float32) if ok else None
+
+    def save(vectors: Matrix, path: Path) -> None:
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
             np.save(fh, vectors, allow_pickle=False)
-        atomic_write_text(meta_path, json.dumps(want))
-    except (OutputError, OSError) as exc:
-        log.warning("the %s embeddings are not cached: %s", name, exc)
+
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    vectors: Matrix = cached(folder, f"{name}-{embedder_tag(embedder)}", ".npy", want, load=load,
+                             build=lambda: embedder.encode(texts), save=save, what=f"{name} embeddings")  # fmt: skip
     return vectors
