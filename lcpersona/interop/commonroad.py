@@ -38,7 +38,7 @@ import numpy as np
 from lcpersona.errors import InteropError
 from lcpersona.sim.road import PolylineLine, Road
 from lcpersona.sim.scenario import EgoSpec, Scenario
-from lcpersona.sim.traffic import EgoPose, VehicleSnapshot
+from lcpersona.sim.traffic import MIN_DL, PERCEPTION_BEHIND, PERCEPTION_RADIUS, EgoPose, VehicleSnapshot
 from lcpersona.vehicle import VehicleParams
 
 __all__ = [
@@ -53,8 +53,6 @@ __all__ = [
 #: speed limit where the lanelets carry none and the ego is slower: the German motorway
 #: advisory speed [m/s]
 ADVISORY_SPEED = 130.0 / 3.6
-PERCEPTION_RADIUS = 250.0  # [m] ahead (and 100 m behind) of the ego, as in the SUMO bridge
-PERCEPTION_BEHIND = 100.0
 
 
 def _centre(value: Any) -> float:
@@ -116,7 +114,7 @@ class _Track:
         return (
             float(np.interp(t, self.t, self.x)),
             float(np.interp(t, self.t, self.y)),
-            float(np.interp(t, self.t, np.unwrap(self.yaw))),
+            float(np.interp(t, self.t, self.yaw)),
             float(np.interp(t, self.t, self.v)),
         )
 
@@ -156,6 +154,7 @@ class CommonRoadScene:
     scenario_id: Any
     planning_problem_id: int
     source: Path
+    goal: Any = None  # the planning problem's GoalRegion
 
 
 def _read(path: Path) -> tuple[Any, Any]:
@@ -335,7 +334,7 @@ def load_commonroad(path: str | Path, *, planning_problem: int | None = None) ->
     return CommonRoadScene(
         scenario=scenario, tracks=tracks, dt=dt, n_steps=n_steps,
         route=tuple(int(ll.lanelet_id) for ll in chain), reference=tuple(int(ll.lanelet_id) for ll in refs),
-        scenario_id=sc.scenario_id, planning_problem_id=int(pid), source=p,
+        scenario_id=sc.scenario_id, planning_problem_id=int(pid), source=p, goal=problems[pid].goal,
     )  # fmt: skip
 
 
@@ -356,7 +355,7 @@ def _track(obstacle: Any, dt: float) -> _Track:
         t=t,
         x=np.array(xs),
         y=np.array(ys),
-        yaw=np.array([_centre(s.orientation) for s in states]),
+        yaw=np.unwrap([_centre(s.orientation) for s in states]),  # continuous, for interpolation
         v=np.array([_centre(getattr(s, "velocity", 0.0) or 0.0) for s in states]),
         corners=[_position_corners(s.position) for s in states],
         yaw_range=[_range(s.orientation) for s in states],
@@ -389,23 +388,29 @@ class CommonRoadTraffic:
         self._perceive(ego0.s)
 
     def _perceive(self, ego_s: float) -> None:
+        """The obstacles recorded now, in the Frenet frame, with their lateral speed over the next
+        recorded step (two vectorised projections: now and one step later)."""
+        live = [(tr, now) for tr in self.scene.tracks if (now := tr.at(self.t)) is not None]
+        if not live:
+            self._snaps = []
+            return
+        ahead = [min(self.t + self.scene.dt, float(tr.t[-1])) for tr, _ in live]
+        later = [tr.at(t2) or now for (tr, now), t2 in zip(live, ahead, strict=True)]
+        window = PERCEPTION_RADIUS + 100.0
+        s_now, l_now = self.ref.to_sl_near(np.array([n[0] for _, n in live]), np.array([n[1] for _, n in live]),
+                                           ego_s, window=window)  # fmt: skip
+        _, l_next = self.ref.to_sl_near(np.array([p[0] for p in later]), np.array([p[1] for p in later]), ego_s,
+                                        window=window)  # fmt: skip
         snaps = []
-        for tr in self.scene.tracks:
-            now = tr.at(self.t)
-            if now is None:
-                continue
-            x, y, yaw, v = now
-            s, l = self.ref.to_sl_near(np.array([x]), np.array([y]), ego_s, window=PERCEPTION_RADIUS + 100.0)
-            s_, l_ = float(s[0]), float(l[0])
+        for k, ((tr, (_, _, yaw, v)), t2) in enumerate(zip(live, ahead, strict=True)):
+            s_, l_ = float(s_now[k]), float(l_now[k])
             if not (ego_s - PERCEPTION_BEHIND <= s_ <= ego_s + PERCEPTION_RADIUS):
                 continue
-            later = tr.at(min(self.t + self.scene.dt, float(tr.t[-1])))
-            dl = 0.0
-            if later is not None and tr.t[-1] - self.t > 1e-6:
-                _, l2 = self.ref.to_sl_near(np.array([later[0]]), np.array([later[1]]), ego_s, window=400.0)
-                dl = (float(l2[0]) - l_) / min(self.scene.dt, float(tr.t[-1]) - self.t)
+            dl = (float(l_next[k]) - l_) / (t2 - self.t) if t2 - self.t > 1e-6 else 0.0
             v_along = v * math.cos(yaw - self.ref.heading(s_))
-            snaps.append(VehicleSnapshot(tr.name, s_, l_, v_along, tr.length, tr.width, dl if abs(dl) >= 0.3 else 0.0))
+            snaps.append(
+                VehicleSnapshot(tr.name, s_, l_, v_along, tr.length, tr.width, dl if abs(dl) >= MIN_DL else 0.0)
+            )
         self._snaps = snaps
 
     def snapshots(self) -> list[VehicleSnapshot]:
@@ -472,13 +477,7 @@ def solution_states(scene: CommonRoadScene, trace: Any) -> list[Any]:
 
 def goal_reached(scene: CommonRoadScene, trace: Any) -> bool:
     """Whether a state of the drive satisfies the planning problem's goal (commonroad-io's check)."""
-    from commonroad.common.file_reader import CommonRoadFileReader
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        _, pps = CommonRoadFileReader(str(scene.source)).open()
-    goal = pps.planning_problem_dict[scene.planning_problem_id].goal
-    return any(bool(goal.is_reached(st)) for st in solution_states(scene, trace))
+    return any(bool(scene.goal.is_reached(st)) for st in solution_states(scene, trace))
 
 
 def write_solution(scene: CommonRoadScene, trace: Any, path: str | Path) -> Path:

@@ -34,7 +34,7 @@ import numpy.typing as npt
 from lcpersona.errors import TrafficError
 from lcpersona.sim.road import PolylineLine
 from lcpersona.sim.sumo_net import Route
-from lcpersona.sim.traffic import EgoPose, VehicleSnapshot
+from lcpersona.sim.traffic import MIN_DL, PERCEPTION_BEHIND, PERCEPTION_RADIUS, EgoPose, VehicleSnapshot
 from lcpersona.validation import check_closed_ranges
 from lcpersona.vehicle import VehicleParams
 
@@ -43,13 +43,10 @@ __all__ = ["EGO_ID", "SumoTraffic", "TrafficDemand", "boxes_overlap", "load_libs
 FloatArray = npt.NDArray[np.float64]
 EGO_ID = "ego"
 SUMO_STEP = 0.1  # [s] SUMO's step: the planning period
-PERCEPTION_RADIUS = 250.0  # [m] the vehicles the ego sees (a long-range radar)
-PERCEPTION_BEHIND = 120.0  # [m] ... of which at most this far behind
 LATERAL_REACH = 8.0  # [m] beyond the road edges a vehicle is on another road
 COLLISION_CHECK = 25.0  # [m] centre distance under which the footprints are checked
 TRUCK_SPEEDS_KMH = (80.0, 85.0, 90.0)
 MAX_DL = 3.0  # [m/s] cap of an estimated lateral speed (a jump is a lane reassignment, not motion)
-MIN_DL = 0.3  # [m/s] a smaller lateral speed is reported as 0 (SUMO's lane change: ~1.2 m/s)
 DL_SMOOTHING = 0.5  # weight of the newest difference in the lateral-speed estimate
 
 

@@ -15,7 +15,19 @@ if TYPE_CHECKING:
     from lcpersona.sim.road import Road
     from lcpersona.sim.scenario import TrafficSpec
 
+#: What the ego perceives of co-simulated traffic (SUMO, CommonRoad recordings): vehicles within
+#: this far ahead [m] (a long-range radar) ...
+PERCEPTION_RADIUS = 250.0
+#: ... and this far behind [m]
+PERCEPTION_BEHIND = 120.0
+#: a smaller lateral speed [m/s] is reported as 0: the lane shapes' wiggle against the reference
+#: line, not a lane change (SUMO's lane change: ~1.2 m/s)
+MIN_DL = 0.3
+
 __all__ = [
+    "MIN_DL",
+    "PERCEPTION_BEHIND",
+    "PERCEPTION_RADIUS",
     "ConstantSpeedVehicle",
     "EgoPose",
     "LaneChangingVehicle",
