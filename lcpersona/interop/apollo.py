@@ -78,6 +78,9 @@ PATH_FIELDS = {
 }
 #: lcpersona parameter -> gflag of planning.conf
 FLAGS = {"a_min": "longitudinal_acceleration_lower_bound", "a_max": "longitudinal_acceleration_upper_bound"}
+#: The file each parameter lives in.
+_FILE_OF = {n: SPEED_CONF for n in SPEED_FIELDS} | {n: LANE_CHANGE_PATH_CONF for n in (*PATH_FIELDS, "delta_adc")}
+_FILE_OF |= {n: PLANNING_CONF for n in FLAGS}
 #: Apollo 9.0's shipped values of the fields that are not personalised.
 APOLLO_SHIPPED = {
     "path_reference_l_weight": 100.0,
@@ -228,7 +231,4 @@ def import_apollo(directory: str | Path) -> ApolloConfig:
     label = ""
     with contextlib.suppress(OSError, ValueError, AttributeError):  # optional: an Apollo checkout has none
         label = str(json.loads((root / MANIFEST).read_text(encoding="utf-8")).get("label", ""))
-    files = {n: str(root / rel) for rel, names in (
-        (SPEED_CONF, SPEED_FIELDS), (LANE_CHANGE_PATH_CONF, {**PATH_FIELDS, "delta_adc": ""}), (PLANNING_CONF, FLAGS)
-    ) for n in names}  # fmt: skip
-    return ApolloConfig(params, {n: files[n] for n in PARAM_NAMES}, label)
+    return ApolloConfig(params, {n: str(root / _FILE_OF[n]) for n in PARAM_NAMES}, label)

@@ -114,7 +114,6 @@ class OnnxMiniLMEmbedder:
         once and its result kept in the cache folder: a session from the optimised file starts
         faster and with about 75 MB less peak memory."""
         import hashlib
-        import os as _os
 
         from lcpersona.rag.index import default_cache_dir
 
@@ -136,7 +135,7 @@ class OnnxMiniLMEmbedder:
             except Exception:  # a damaged cache file: optimise again below
                 cached.unlink(missing_ok=True)
         opts = options(levels.ORT_ENABLE_EXTENDED)  # portable: no hardware-specific layouts in the file
-        tmp = cached.with_name(f".{cached.name}.{_os.getpid()}.tmp")
+        tmp = cached.with_name(f".{cached.name}.{os.getpid()}.tmp")
         try:
             cached.parent.mkdir(parents=True, exist_ok=True)
             opts.optimized_model_filepath = str(tmp)
@@ -145,7 +144,7 @@ class OnnxMiniLMEmbedder:
         session = ort.InferenceSession(str(model), sess_options=opts, providers=["CPUExecutionProvider"])
         if tmp is not None and tmp.is_file():
             try:
-                _os.replace(tmp, cached)
+                os.replace(tmp, cached)
             except OSError:
                 tmp.unlink(missing_ok=True)
         return session
