@@ -1,49 +1,53 @@
 """Cross-validation of the supervised classifier on the RAG set itself: grouped 5-fold (near-
 paraphrases, cosine >= 0.8, never split; the headline figure) with per-class recall, the
-calibration temperature and the expected calibration error before and after, and the earlier
-stratified 5-fold figure beside it.
+calibration temperature and the expected calibration error before and after, for the shipped
+classifier (MiniLM fine-tuned per fold, on the fold's training part only) and, side by side, the
+same heads over the frozen MiniLM.
 
-    python benchmarks/rag_cv.py [--json] [--out DIR]    # DIR/reliability.png: the reliability diagram
+    python benchmarks/rag_cv.py [--json] [--out DIR] [--write-calibration]
+
+``--out DIR`` writes the reliability diagram ``reliability.png``; ``--write-calibration`` writes
+the tuned run's temperature and figures to ``lcpersona/data/rag/calibration.json``, which the
+classifier reads (its key: the RAG data and the code of the cues, heads and tuning). The five
+fine-tunes take a few minutes on two cores the first time; they are cached afterwards.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import tempfile
+import sys
+import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from lcpersona.rag.classifier import EmbeddedClassifier
-from lcpersona.rag.crossval import grouped_cv
+from lcpersona.files import atomic_write_text
+from lcpersona.rag.crossval import calibration_key, grouped_cv
 from lcpersona.rag.dataset import load_rag_dataset
 from lcpersona.rag.embedder import default_embedder
 
+CALIBRATION = Path(__file__).resolve().parents[1] / "lcpersona" / "data" / "rag" / "calibration.json"
+
 
 def run(folds: int = 5, seed: int = 0, out: str | None = None) -> dict[str, Any]:
-    from sklearn.model_selection import StratifiedKFold
-
     items = load_rag_dataset()
-    y = np.array([c.style for c in items])
     embedder = default_embedder()
     vectors = embedder.encode([c.text for c in items])
-    scores = []  # the earlier figure, for comparison: stratified folds split near-paraphrases
-    for train, test in StratifiedKFold(folds, shuffle=True, random_state=seed).split(vectors, y):
-        with tempfile.TemporaryDirectory() as d:
-            clf = EmbeddedClassifier([items[i] for i in train], embedder=embedder, cache_dir=d)
-        texts = [items[i].text for i in test]
-        probs = clf.probabilities(texts, vectors[test])
-        pred = np.array(clf.classes)[probs.argmax(axis=1)]
-        scores.append(float(np.mean(pred == y[test])))
-    cv = grouped_cv(items, vectors, folds=folds, random_state=seed)
-    res = cv.summary()
-    res["stratified_cv_accuracy"] = round(100 * float(np.mean(scores)), 1)
+    t0 = time.perf_counter()
+    frozen = grouped_cv(items, vectors, folds=folds, random_state=seed)
+    t1 = time.perf_counter()
+    tuned = grouped_cv(items, vectors, folds=folds, random_state=seed, tune=True,
+                       progress=lambda msg: print(msg, file=sys.stderr, flush=True))  # fmt: skip
+    t2 = time.perf_counter()
+    res: dict[str, Any] = {"tuned": tuned.summary(), "frozen": frozen.summary()}
+    res["tuned"]["seconds"] = round(t2 - t1, 1)
+    res["frozen"]["seconds"] = round(t1 - t0, 1)
+    res["gain_points"] = round(res["tuned"]["grouped_cv_accuracy"] - res["frozen"]["grouped_cv_accuracy"], 1)
     res["embedder"] = embedder.id
+    res["key"] = calibration_key(items)
     if out:
         Path(out).mkdir(parents=True, exist_ok=True)
-        res["reliability_diagram"] = str(cv.plot(Path(out) / "reliability.png"))
+        res["reliability_diagram"] = str(tuned.plot(Path(out) / "reliability.png"))
     return res
 
 
@@ -51,9 +55,24 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--out", help="write the reliability diagram (reliability.png) here")
+    ap.add_argument("--write-calibration", action="store_true", help=f"write {CALIBRATION.name} for the classifier")
     args = ap.parse_args()
     res = run(out=args.out)
-    print(json.dumps(res) if args.json else "\n".join(f"{k:>24}: {v}" for k, v in res.items() if k != "reliability"))
+    if args.write_calibration:
+        # domain_sure: a command at least as close to the RAG set, in the tuned space, as half the held-out
+        # RAG commands are to their training folds needs no check by the frozen model (docs/rag.md)
+        cal = {"key": res["key"], "temperature": res["tuned"]["temperature"],
+               "domain_sure": res["tuned"]["nearest_median"], "grouped_cv": res["tuned"],
+               "frozen_grouped_cv": res["frozen"]}  # fmt: skip
+        atomic_write_text(CALIBRATION, json.dumps(cal, indent=1) + "\n")
+    if args.json:
+        print(json.dumps(res))
+        return
+    for name in ("tuned", "frozen"):
+        s = res[name]
+        print(f"{name:>7}: grouped CV {s['grouped_cv_accuracy']} %, recall {s['recall']}, T {s['temperature']}, "
+              f"ECE {s['ece_before']} -> {s['ece_after']} ({s['seconds']} s)")  # fmt: skip
+    print(f"   gain: {res['gain_points']} points")
 
 
 if __name__ == "__main__":

@@ -683,7 +683,12 @@ def _mode(backend: str, mode: str) -> str:
 def _interpreter(backend: str, mode: str, model: str | None, base_url: str | None, k: int, fallback: bool,
                  timeout: float) -> Any:  # fmt: skip
     """The classifier for --backend/--mode (embedded needs no server)."""
-    from lcpersona.rag.classifier import EmbeddedClassifier, RetrievalVoteClassifier, ZeroShotEmbeddingClassifier
+    from lcpersona.rag.classifier import (
+        EmbeddedClassifier,
+        RetrievalVoteClassifier,
+        ZeroShotEmbeddingClassifier,
+        plain_index,
+    )
 
     mode = _mode(backend, mode)
     if backend == "embedded":
@@ -696,8 +701,9 @@ def _interpreter(backend: str, mode: str, model: str | None, base_url: str | Non
     from lcpersona.rag.llm import LLMClassifier
 
     chat = make_backend(backend, base_url=base_url, model=model, timeout=timeout)  # checks the URL first
-    emb = EmbeddedClassifier(k=k)
-    return LLMClassifier(chat, index=emb.index, mode=mode, k=k, fallback=emb if fallback else None)
+    # the paper's retrieval (frozen MiniLM) for the prompts; the embedded classifier only as the fallback
+    backup = EmbeddedClassifier(k=k) if fallback else None
+    return LLMClassifier(chat, index=plain_index(), mode=mode, k=k, fallback=backup)
 
 
 def _close(clf: Any) -> None:

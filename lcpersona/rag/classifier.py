@@ -9,7 +9,6 @@ the RAG set only (docs/rag.md), never on the evaluation sets.
 
 from __future__ import annotations
 
-import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -25,6 +24,7 @@ from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.features import cue_features
 from lcpersona.rag.heads import TwoHeads, cached_heads, model_key
 from lcpersona.rag.index import Hit, RagIndex
+from lcpersona.rag.levels import intensity_cue
 
 __all__ = [
     "STYLE_DESCRIPTIONS",
@@ -33,6 +33,7 @@ __all__ = [
     "RetrievalVoteClassifier",
     "ZeroShotEmbeddingClassifier",
     "intensity_cue",
+    "plain_index",
 ]
 
 #: What each style means, in words (the zero-shot embedding baseline compares commands to these).
@@ -48,22 +49,6 @@ EMBED_WEIGHT = 0.5  # share of the embedding head in the mean of the two heads
 CUE_WEIGHT = 0.5  # scale of the cue counts appended to both heads' inputs
 C_EMBED = 4.0
 C_TFIDF = 10.0
-
-_L1 = re.compile(r"\b(a (little|bit|touch|tad|smidge|notch|hair)|slightly|somewhat|a tiny bit|maybe|bit)\b")
-_L3 = re.compile(
-    r"\b(very|extremely|really|super|as \w+ as (you can|possible|allowed)|max(imum|imally)?|absolutely|"
-    r"most|flat out|all the way|way (more|too)|so late|emergency|urgent(ly)?|asap|right now)\b"
-)
-
-
-def intensity_cue(text: str) -> str:
-    """ "L1" / "L3" when the wording says a little / a lot, else ""."""
-    t = text.lower()
-    if _L3.search(t):
-        return "L3"
-    if _L1.search(t):
-        return "L1"
-    return ""
 
 
 @dataclass(frozen=True)
@@ -135,7 +120,9 @@ class EmbeddedClassifier:
 
     Args:
         items: the RAG dataset (default: the shipped one).
-        embedder: default: the shared MiniLM embedder.
+        embedder: the embedding of the heads, the explanation and the domain check; default: MiniLM
+            fine-tuned on ``items`` (:mod:`lcpersona.rag.finetune`, once, then cached). Pass
+            :func:`~lcpersona.rag.embedder.default_embedder` for the frozen model.
         k: retrieved examples per command (3, as in the paper).
         cache_dir: where the FAISS index is kept (default: ``$LCPERSONA_CACHE``).
         random_state: seed of the heads' solvers.
@@ -157,11 +144,27 @@ class EmbeddedClassifier:
                 f"The 'k' parameter of EmbeddedClassifier must be an int in the range [1, inf). Got {k} instead."
             )
         self.items = list(items) if items is not None else load_rag_dataset()
-        self.embedder = embedder or default_embedder()
+        #: the embedding is MiniLM fine-tuned on ``items`` (not a given one)
+        self.tuned = embedder is None
+        if embedder is None:
+            from lcpersona.rag.finetune import tuned_embedder
+
+            embedder = tuned_embedder([c.text for c in self.items], [c.style for c in self.items], seed=random_state)
+        self.embedder = embedder
         self.k = k
         self.index = RagIndex.load_or_build(self.items, self.embedder, cache_dir)
         self.random_state = random_state
-        self.domain_threshold = domain_threshold(self.index.vectors)
+        #: the domain check's space: the frozen MiniLM (a tuned embedding keeps the styles apart, not
+        #: what is off the topic); loaded only for commands the tuned model is not sure of (below)
+        self.domain = plain_index(self.items, cache_dir) if self.tuned else self.index
+        self.domain_threshold = domain_threshold(self.domain.vectors)
+        #: a tuned cosine to the RAG set at or above this is in the domain without the frozen check
+        #: (the median held-out cosine of the grouped CV, shipped with the calibration); 1.01: always check
+        self.domain_sure = 1.01
+        if self.tuned:
+            from lcpersona.rag.crossval import shipped_calibration
+
+            self.domain_sure = (shipped_calibration(self.items) or {}).get("domain_sure", 1.01)
         self._fit(cache_dir)
 
     def _fit(self, cache_dir: str | None) -> None:
@@ -170,19 +173,27 @@ class EmbeddedClassifier:
         settings = {"c_embed": C_EMBED, "c_tfidf": C_TFIDF, "embed_weight": EMBED_WEIGHT, "cue_weight": CUE_WEIGHT}
 
         def fit() -> TwoHeads:
-            from lcpersona.rag.crossval import grouped_cv
+            from lcpersona.rag.crossval import grouped_cv, shipped_temperature
 
             heads = TwoHeads(
                 c_embed=C_EMBED, c_tfidf=C_TFIDF, embed_weight=EMBED_WEIGHT, random_state=self.random_state
             )
             heads.fit(texts, self.index.vectors, y, extra=CUE_WEIGHT * cue_features(texts))
             # confidences calibrated on held-out folds: the temperature of the grouped cross-validation
-            heads.temperature = grouped_cv(self.items, self.index.vectors, random_state=self.random_state).temperature
+            if self.tuned:  # measured with a fine-tune per fold (benchmarks/rag_cv.py), shipped
+                heads.temperature = shipped_temperature(self.items)
+            else:
+                cv = grouped_cv(self.items, self.index.vectors, random_state=self.random_state)
+                heads.temperature = cv.temperature
             return heads
 
         key = model_key(
             texts, y, embedder=self.embedder.id, random_state=self.random_state, calibrated=True, **settings
         )
+        if self.tuned:
+            from lcpersona.rag.crossval import load_calibration
+
+            key["calibration"] = (load_calibration() or {}).get("temperature")
         self._heads = cached_heads("embedded_heads", key, fit, cache_dir)
         self.classes = self._heads.classes
 
@@ -201,6 +212,18 @@ class EmbeddedClassifier:
     def retrieve(self, text: str, k: int | None = None) -> list[Hit]:
         return self.index.retrieve(self.embedder.encode([text])[0], k or self.k)
 
+    def _domain_cosines(self, texts: Sequence[str], best: np.ndarray, reasons: list[str]) -> np.ndarray:
+        """Each command's best cosine to the RAG set in the domain check's space: the tuned ``best``
+        where it is at least ``domain_sure``, else the frozen MiniLM's (encoded for those only)."""
+        if self.domain is self.index:
+            return np.asarray(best, dtype=float)
+        out = np.full(len(texts), np.inf)
+        need = [r for r in range(len(texts)) if not reasons[r] and best[r] < self.domain_sure]
+        if need:
+            top, _ = self.domain.search(self.domain.embedder.encode([texts[r] for r in need]), 1)
+            out[need] = top[:, 0]
+        return out
+
     def classify_batch(self, texts: Sequence[str]) -> list[Interpretation]:
         """Interpret many commands at once (one embedding pass, one search)."""
         for t in texts:
@@ -210,17 +233,19 @@ class EmbeddedClassifier:
         vec = self.embedder.encode(texts)
         probs = self.probabilities(texts, vec)
         scores, ids = self.index.search(vec, self.k)
+        reasons = [check_text(t) for t in texts]
+        domain = self._domain_cosines(texts, scores[:, 0], reasons)
         per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
         out = []
         for row, text in enumerate(texts):
             p = probs[row]
             style = self.classes[int(np.argmax(p))]
             hits = [(self.items[int(i)], float(s)) for s, i in zip(scores[row], ids[row], strict=True) if i >= 0]
-            reason = check_text(text)
-            if not reason and (not hits or hits[0][1] < self.domain_threshold):
-                best = hits[0][1] if hits else 0.0
+            reason = reasons[row]
+            if not reason and domain[row] < self.domain_threshold:
                 reason = (
-                    f"outside the domain (best cosine to the RAG commands {best:.2f} < {self.domain_threshold:.2f})"
+                    f"outside the domain (best cosine to the RAG commands {domain[row]:.2f} < "
+                    f"{self.domain_threshold:.2f})"
                 )
             if reason:
                 out.append(
@@ -254,6 +279,13 @@ class EmbeddedClassifier:
                 )
             )
         return out
+
+
+def plain_index(items: Sequence[Command] | None = None, cache_dir: str | None = None) -> RagIndex:
+    """The RAG set (default: the shipped one) indexed with the frozen MiniLM (:func:`default_embedder`):
+    the paper's retrieval, used for the LLM prompts and the retrieval baseline."""
+    return RagIndex.load_or_build(list(items) if items is not None else load_rag_dataset(), default_embedder(),
+                                  cache_dir)  # fmt: skip
 
 
 def _neighbour_level(hits: list[tuple[Command, float]], style: str) -> str:
@@ -303,26 +335,28 @@ class ZeroShotEmbeddingClassifier:
 
 class RetrievalVoteClassifier:
     """The retrieval baseline: the style most of the top-k retrieved RAG commands have (votes
-    weighted by cosine), their level likewise; no trained head. What retrieval alone can do."""
+    weighted by cosine), their level likewise; no trained head. What retrieval alone can do, with
+    the frozen MiniLM of the paper's retrieval (``index``: default, the RAG set's)."""
 
     backend_id = "embedded (retrieval)"
 
-    def __init__(self, embedded: EmbeddedClassifier | None = None, *, k: int = 3) -> None:
-        self.embedded = embedded or EmbeddedClassifier(k=k)
+    def __init__(self, index: RagIndex | None = None, *, k: int = 3) -> None:
+        self.index = index or plain_index()
         self.k = k
+        self.domain_threshold = domain_threshold(self.index.vectors)
 
     def classify_batch(self, texts: Sequence[str]) -> list[Interpretation]:
         t0 = time.perf_counter()
-        vec = self.embedded.embedder.encode(texts)
-        scores, ids = self.embedded.index.search(vec, self.k)
+        vec = self.index.embedder.encode(texts)
+        scores, ids = self.index.search(vec, self.k)
         per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
         out = []
         for row, text in enumerate(texts):
-            hits = [(self.embedded.items[int(i)], float(sc)) for sc, i in zip(scores[row], ids[row], strict=True)
+            hits = [(self.index.items[int(i)], float(sc)) for sc, i in zip(scores[row], ids[row], strict=True)
                     if i >= 0]  # fmt: skip
             retrieved = tuple((h[0].text, h[0].style, h[0].level, h[1]) for h in hits)
             reason = check_text(text)
-            if not reason and (not hits or hits[0][1] < self.embedded.domain_threshold):
+            if not reason and (not hits or hits[0][1] < self.domain_threshold):
                 reason = "outside the domain (no RAG command is close)"
             if reason:
                 out.append(Interpretation.abstain(text, reason, backend=self.backend_id, latency_ms=per,

@@ -6,15 +6,23 @@
   even), deterministically.
 - **Per fold**: the heads are fitted on the other folds and predict the held-out commands, so every
   command gets one out-of-fold probability vector.
+- **Fine-tuning** (``tune=True``): each fold fine-tunes MiniLM on its training folds only
+  (:mod:`lcpersona.rag.finetune`), so no held-out command shaped the features that classify it.
 - **Calibration**: one temperature T for the probabilities (p_c proportional to p_c^(1/T)) that
   minimises the out-of-fold negative log-likelihood; reported with the expected calibration error
-  (ECE, 10 equal-width confidence bins) before and after, and a reliability diagram.
+  (ECE, 10 equal-width confidence bins) before and after, and a reliability diagram. The fine-tuned
+  classifier's T comes from ``data/rag/calibration.json``, written by ``benchmarks/rag_cv.py
+  --write-calibration`` from the tuned grouped CV (5 fine-tunes, minutes) and keyed by the data and
+  the code of the features, the heads and the tuning; the classifier checks the key.
 """
 
 from __future__ import annotations
 
+import hashlib
 import itertools
-from collections.abc import Sequence
+import json
+import logging
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,10 +35,17 @@ __all__ = [
     "GROUP_COSINE",
     "CrossValidation",
     "calibrate",
+    "calibration_key",
     "expected_calibration_error",
     "group_folds",
+    "grouped_cv",
+    "load_calibration",
     "paraphrase_groups",
+    "shipped_calibration",
+    "shipped_temperature",
 ]
+
+log = logging.getLogger(__name__)
 
 GROUP_COSINE = 0.8
 N_BINS = 10
@@ -121,6 +136,8 @@ class CrossValidation:
     folds: np.ndarray
     groups: np.ndarray
     temperature: float
+    #: each command's best cosine to its fold's training commands, in that fold's feature space
+    nearest: np.ndarray | None = None
 
     @property
     def accuracy(self) -> float:
@@ -144,6 +161,7 @@ class CrossValidation:
             "ece_before": round(ece_raw, 4),
             "ece_after": round(ece_cal, 4),
             "reliability": table,
+            **({"nearest_median": round(float(np.median(self.nearest)), 4)} if self.nearest is not None else {}),
         }
 
     def plot(self, path: str | Path) -> Path:
@@ -175,10 +193,12 @@ class CrossValidation:
 
 
 def grouped_cv(
-    items: Sequence[Command], vectors: np.ndarray, *, folds: int = 5, random_state: int = 0
-) -> CrossValidation:
-    """Grouped cross-validation of the supervised classifier's heads on ``items`` (with their
-    embedding ``vectors``)."""
+    items: Sequence[Command], vectors: np.ndarray, *, folds: int = 5, random_state: int = 0, tune: bool = False,
+    progress: Callable[[str], None] | None = None,
+) -> CrossValidation:  # fmt: skip
+    """Grouped cross-validation of the supervised classifier's heads on ``items``. ``vectors``
+    (the frozen MiniLM's) define the paraphrase groups and, without ``tune``, are the features;
+    with ``tune`` each fold's features come from MiniLM fine-tuned on that fold's training part."""
     from lcpersona.rag.classifier import C_EMBED, C_TFIDF, CUE_WEIGHT, EMBED_WEIGHT
     from lcpersona.rag.features import cue_features
     from lcpersona.rag.heads import TwoHeads
@@ -191,10 +211,70 @@ def grouped_cv(
     fold = group_folds(groups, folds)
     cues = CUE_WEIGHT * cue_features(list(texts))
     probs = np.zeros((len(items), len(classes)))
+    nearest = np.zeros(len(items))
     for f in range(folds):
         train, test = fold != f, fold == f
+        feats = vectors
+        if tune:
+            from lcpersona.rag.finetune import tuned_embedder
+
+            if progress is not None:
+                progress(f"fold {f + 1}/{folds}: fine-tuning on {int(train.sum())} commands")
+            emb = tuned_embedder(list(texts[train]), styles[train].tolist(), seed=random_state)
+            feats = emb.encode(list(texts))
         heads = TwoHeads(c_embed=C_EMBED, c_tfidf=C_TFIDF, embed_weight=EMBED_WEIGHT, random_state=random_state)
-        heads.fit(list(texts[train]), vectors[train], styles[train].tolist(), extra=cues[train])
-        p = heads.predict_proba(list(texts[test]), vectors[test], extra=cues[test])
+        heads.fit(list(texts[train]), feats[train], styles[train].tolist(), extra=cues[train])
+        p = heads.predict_proba(list(texts[test]), feats[test], extra=cues[test])
         probs[np.flatnonzero(test)] = p[:, [heads.classes.index(c) for c in classes]]
-    return CrossValidation(classes, labels, probs, fold, groups, calibrate(probs, labels))
+        nearest[np.flatnonzero(test)] = (feats[test] @ feats[train].T).max(axis=1)
+    return CrossValidation(classes, labels, probs, fold, groups, calibrate(probs, labels), nearest)
+
+
+def calibration_key(items: Sequence[Command]) -> dict[str, str]:
+    """What the fine-tuned classifier's calibration depends on: the RAG commands and labels, the
+    code of the cues, the heads and the tuning, and the heads' settings."""
+    from importlib import resources
+
+    from lcpersona.rag.classifier import C_EMBED, C_TFIDF, CUE_WEIGHT, EMBED_WEIGHT
+    from lcpersona.rag.dataset import dataset_hash
+    from lcpersona.rag.finetune import RECIPE, SETTINGS
+
+    code = hashlib.sha256()
+    for module in ("features.py", "heads.py"):
+        code.update((resources.files("lcpersona") / "rag" / module).read_bytes())
+    code.update(repr((C_EMBED, C_TFIDF, CUE_WEIGHT, EMBED_WEIGHT, RECIPE, sorted(SETTINGS.items()))).encode())
+    return {"data": dataset_hash(items), "code": code.hexdigest()[:16]}
+
+
+def load_calibration() -> dict[str, object] | None:
+    """The shipped calibration (``data/rag/calibration.json``), or None."""
+    from importlib import resources
+
+    try:
+        text = (resources.files("lcpersona") / "data" / "rag" / "calibration.json").read_text(encoding="utf-8")
+        cal = json.loads(text)
+    except (OSError, ValueError):
+        return None
+    return cal if isinstance(cal, dict) else None
+
+
+def shipped_calibration(items: Sequence[Command]) -> dict[str, float] | None:
+    """``temperature`` and ``domain_sure`` of the shipped calibration when its key matches
+    ``items`` and the code, else None."""
+    cal = load_calibration()
+    if cal is not None and cal.get("key") == calibration_key(items):
+        return {"temperature": float(cal["temperature"]), "domain_sure": float(cal["domain_sure"])}  # type: ignore[arg-type]
+    return None
+
+
+def shipped_temperature(items: Sequence[Command]) -> float:
+    """The fine-tuned classifier's temperature from the shipped calibration when its key matches
+    ``items`` and the code; otherwise 1 (uncalibrated), with a warning."""
+    cal = shipped_calibration(items)
+    if cal is not None:
+        return cal["temperature"]
+    log.warning(
+        "no calibration for this training set and code: confidences are uncalibrated "
+        "(python benchmarks/rag_cv.py --write-calibration writes one)"
+    )
+    return 1.0

@@ -3,8 +3,9 @@
 Sentence embeddings place "drive faster" and "drive slower" close together; these cue counts give
 the learned head the direction. Each token is matched by prefix against small cue lists; a
 negator ("not", "don't", "no", "less", "stop", "never", "without", "avoid", "neither", "nor")
-flips the cues in the next three tokens, and "too <speed word>" ("too fast", "too timid") or
-"slow <traffic>" is a complaint that asks for the opposite.
+flips the cues in the next three tokens, and "too <speed word>" ("too fast", "too timid"), "slow
+<traffic>" or the rhetorical question "could you (possibly) go any slower?" is a complaint that
+asks for the opposite.
 """
 
 from __future__ import annotations
@@ -66,6 +67,13 @@ def _cues(tokens: list[str], text: str) -> tuple[list[tuple[int, str]], set[int]
     return found, negated
 
 
+def _rhetorical_any(tokens: list[str], i: int) -> bool:
+    """Token ``i`` is the comparative of a rhetorical "any <comparative>" ("any slower", "any more
+    carefully")."""
+    prev = tokens[max(i - 2, 0) : i]
+    return bool(prev) and (prev[-1] == "any" or prev == ["any", "more"])
+
+
 def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
     """(n, 8) counts: fast, slow, normal cues; the same negated; "too" + fast / slow cue."""
     out = np.zeros((len(texts), len(CUE_NAMES)))
@@ -73,13 +81,19 @@ def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
         text = raw.lower()
         tokens = _TOKEN.findall(text)
         found, negated = _cues(tokens, text)
+        question = text.rstrip().endswith("?")
         for i, name in found:
             tok = tokens[i] if i < len(tokens) else ""
             too = i > 0 and tokens[i - 1] == "too" and i not in negated
+            # the sarcastic "could you go any slower?"; "can you go any faster?" is read as the request it
+            # usually is, and "don't go any slower" is a negated request
+            rhetorical = question and i not in negated and _rhetorical_any(tokens, i) and tok.startswith(SLOW_LITERAL)
             if too and tok.startswith(FAST_LITERAL):
                 out[row, CUE_NAMES.index("too_fast")] += 1
-            elif (too and tok.startswith(SLOW_LITERAL)) or (
-                name == "slow" and i + 1 < len(tokens) and tokens[i + 1] in OTHERS
+            elif (
+                rhetorical
+                or (too and tok.startswith(SLOW_LITERAL))
+                or (name == "slow" and i + 1 < len(tokens) and tokens[i + 1] in OTHERS)
             ):
                 out[row, CUE_NAMES.index("too_slow")] += 1
             elif i in negated:

@@ -19,7 +19,7 @@ from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir
 from lcpersona.rag.dataset import Command, dataset_hash
 from lcpersona.rag.embedder import Embedder, Matrix
 
-__all__ = ["Hit", "RagIndex", "cached", "cached_embeddings", "default_cache_dir", "embedder_tag"]
+__all__ = ["Hit", "RagIndex", "cached", "cached_embeddings", "default_cache_dir", "embedder_tag", "model_cache_dir"]
 
 log = logging.getLogger(__name__)
 
@@ -36,6 +36,14 @@ def embedder_tag(embedder: Embedder | str) -> str:
 def default_cache_dir() -> Path:
     """``$LCPERSONA_CACHE`` or ``~/.cache/lcpersona``."""
     return Path(os.environ.get("LCPERSONA_CACHE", Path.home() / ".cache" / "lcpersona"))
+
+
+def model_cache_dir() -> Path:
+    """``$LCPERSONA_MODELS`` or the cache folder: where derived model files are kept (the
+    fine-tuned MiniLM, optimised ONNX graphs). They depend only on the data and the code, so
+    sessions with different cache folders (and test runs) can share them."""
+    models = os.environ.get("LCPERSONA_MODELS", "").strip()
+    return Path(models) if models else default_cache_dir()
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from lcpersona.rag.classifier import EmbeddedClassifier
+from lcpersona.rag.classifier import EmbeddedClassifier, plain_index
+from lcpersona.rag.index import RagIndex
 
 
 @pytest.fixture(scope="session")
@@ -17,3 +18,9 @@ def index_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="session")
 def embedded(index_dir: Path) -> EmbeddedClassifier:
     return EmbeddedClassifier(cache_dir=str(index_dir))
+
+
+@pytest.fixture(scope="session")
+def plain(index_dir: Path) -> RagIndex:
+    """The RAG set indexed with the frozen MiniLM (the paper's retrieval)."""
+    return plain_index(cache_dir=str(index_dir))

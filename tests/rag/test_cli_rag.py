@@ -154,7 +154,10 @@ def test_levels_against_the_always_L2_baseline(env: dict[str, str], tmp_path: Pa
     assert res.exit_code == 0, res.output
     rows = {r["set"]: r for r in json.loads(res.stdout)}
     assert set(rows) == set(sets.split(","))
-    for r in rows.values():  # macro-F1 beats always answering L2 everywhere ...
-        assert r["level_macro_f1"] > r["always_L2_macro_f1"], r
-    for name in ("explicit", "holdout", "independent"):  # ... accuracy where L2 is not 89-92 % of the set
-        assert rows[name]["level_accuracy"] > rows[name]["always_L2_accuracy"], rows[name]
+    # accuracy and macro-F1 beat always answering L2 on every set with intensity words ...
+    for name in ("explicit", "mixed", "holdout", "independent"):
+        r = rows[name]
+        assert r["level_accuracy"] > r["always_L2_accuracy"] and r["level_macro_f1"] > r["always_L2_macro_f1"], r
+    # ... and equal it on the implicit set, which has none: the rule answers L2 there (docs/rag.md)
+    r = rows["implicit"]
+    assert r["level_accuracy"] == r["always_L2_accuracy"] and r["level_macro_f1"] == r["always_L2_macro_f1"], r

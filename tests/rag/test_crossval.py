@@ -11,12 +11,17 @@ import pytest
 from lcpersona.rag.classifier import EmbeddedClassifier
 from lcpersona.rag.crossval import (
     calibrate,
+    calibration_key,
     expected_calibration_error,
     group_folds,
     grouped_cv,
+    load_calibration,
     paraphrase_groups,
+    shipped_temperature,
     temperature_scale,
 )
+from lcpersona.rag.dataset import load_rag_dataset
+from lcpersona.rag.index import RagIndex
 
 
 def test_groups_are_connected_components_and_folds_keep_them_whole() -> None:
@@ -47,18 +52,33 @@ def test_ece_and_temperature_on_a_known_overconfident_model() -> None:
     assert expected_calibration_error(cal, labels)[0] < 0.03
 
 
-def test_grouped_cv_on_the_rag_set(embedded: EmbeddedClassifier, tmp_path: Path) -> None:
-    cv = grouped_cv(embedded.items, embedded.index.vectors)
+def test_grouped_cv_on_the_rag_set(plain: RagIndex, tmp_path: Path) -> None:
+    cv = grouped_cv(plain.items, plain.vectors)
     s = cv.summary()
     for g in np.unique(cv.groups):
         assert len(set(cv.folds[cv.groups == g].tolist())) == 1  # no paraphrase group split across folds
     assert (
-        s["n"] == len(embedded.items)
-        and s["folds"] == 5
-        and max(np.bincount(cv.folds)) - min(np.bincount(cv.folds)) <= 2
+        s["n"] == len(plain.items) and s["folds"] == 5 and max(np.bincount(cv.folds)) - min(np.bincount(cv.folds)) <= 2
     )
     assert 75.0 <= s["grouped_cv_accuracy"] <= 100.0 and set(s["recall"]) == {"aggressive", "normal", "conservative"}
     assert s["ece_after"] < s["ece_before"]
     assert cv.plot(tmp_path / "rel.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_shipped_calibration_belongs_to_the_shipped_classifier(embedded: EmbeddedClassifier) -> None:
+    """benchmarks/rag_cv.py --write-calibration wrote it for today's data and code (else rerun it)."""
+    cal = load_calibration()
+    assert cal is not None and cal["key"] == calibration_key(load_rag_dataset())
+    tuned, frozen = cal["grouped_cv"], cal["frozen_grouped_cv"]
+    assert tuned["grouped_cv_accuracy"] > frozen["grouped_cv_accuracy"]  # fine-tuning per fold helps
+    # the tuned heads are calibrated already (T about 1); the temperature keeps them so
+    assert tuned["ece_after"] < 0.03 and tuned["ece_before"] < 0.03 and tuned["n"] == len(load_rag_dataset())
+    assert 0.0 < cal["domain_sure"] < 1.0
     # the interpreter's confidences are these calibrated probabilities
-    assert embedded._heads.temperature == pytest.approx(cv.temperature)
+    assert embedded.tuned and embedded._heads.temperature == pytest.approx(cal["temperature"])
+    assert shipped_temperature(load_rag_dataset()) == pytest.approx(cal["temperature"])
+
+
+def test_an_unknown_training_set_is_left_uncalibrated(caplog: pytest.LogCaptureFixture) -> None:
+    assert shipped_temperature(load_rag_dataset()[:50]) == 1.0
+    assert "uncalibrated" in caplog.text

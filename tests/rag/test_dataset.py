@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from lcpersona.errors import RagError
-from lcpersona.rag.classifier import EmbeddedClassifier
 from lcpersona.rag.dataset import EVAL_SETS, dataset_hash, length_bucket, load_eval_set, load_rag_dataset
+from lcpersona.rag.index import RagIndex
 
 
 def test_size_balance_and_implicit_share() -> None:
@@ -36,8 +36,8 @@ def test_fields_and_variety() -> None:
     assert length_bucket("Slow down.") == "short" and length_bucket(" ".join(["w"] * 15)) == "long"
 
 
-def test_near_duplicates_are_rare(embedded: EmbeddedClassifier) -> None:
-    X = embedded.index.vectors
+def test_near_duplicates_are_rare(plain: RagIndex) -> None:
+    X = plain.vectors
     S = X @ X.T
     np.fill_diagonal(S, 0.0)
     pairs = int((np.triu(S, 1) >= 0.95).sum())
@@ -45,15 +45,15 @@ def test_near_duplicates_are_rare(embedded: EmbeddedClassifier) -> None:
 
 
 @pytest.mark.parametrize("name", EVAL_SETS)
-def test_evaluation_sets_are_80_balanced_and_disjoint(name: str, embedded: EmbeddedClassifier) -> None:
+def test_evaluation_sets_are_80_balanced_and_disjoint(name: str, plain: RagIndex) -> None:
     ev = load_eval_set(name)
     assert len(ev) == 80
     assert max(Counter(c.style for c in ev).values()) <= 27
     expl = Counter(c.explicitness for c in ev)
     assert expl == ({"explicit": 80} if name == "explicit" else {"implicit": 80} if name == "implicit" else
                     {"explicit": 40, "implicit": 40})  # fmt: skip
-    Q = embedded.embedder.encode([c.text for c in ev])
-    assert float((Q @ embedded.index.vectors.T).max()) < 0.9
+    Q = plain.embedder.encode([c.text for c in ev])
+    assert float((Q @ plain.vectors.T).max()) < 0.9
 
 
 def test_hash_and_bad_set() -> None:

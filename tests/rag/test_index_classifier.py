@@ -52,8 +52,8 @@ def test_embedded_default_meets_the_accuracy_targets(name: str, embedded: Embedd
     assert int(row.confusion.to_numpy().sum()) == 80
 
 
-def test_rag_beats_zero_shot(embedded: EmbeddedClassifier) -> None:
-    zs = ZeroShotEmbeddingClassifier(embedded.embedder)
+def test_rag_beats_zero_shot(embedded: EmbeddedClassifier, plain: RagIndex) -> None:
+    zs = ZeroShotEmbeddingClassifier(plain.embedder)
     ev = load_eval_set("implicit")
     a = evaluate_set("implicit", ev, zs.classify_batch, backend="embedded", mode="zero-shot").accuracy
     b = evaluate_set("implicit", ev, embedded.classify_batch, backend="embedded", mode="supervised").accuracy

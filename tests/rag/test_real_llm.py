@@ -18,9 +18,9 @@ from typer.testing import CliRunner
 
 from lcpersona.cli import app
 from lcpersona.rag.backends import OpenAIBackend
-from lcpersona.rag.classifier import EmbeddedClassifier
 from lcpersona.rag.dataset import load_rag_dataset
 from lcpersona.rag.generate import Generator, configurations
+from lcpersona.rag.index import RagIndex
 from lcpersona.rag.llm import LLMClassifier
 
 pytestmark = pytest.mark.llm
@@ -73,9 +73,9 @@ def server() -> Iterator[str]:
     log.close()
 
 
-def test_rag_classification_end_to_end(server: str, embedded: EmbeddedClassifier) -> None:
+def test_rag_classification_end_to_end(server: str, plain: RagIndex) -> None:
     backend = OpenAIBackend(server, "gemma3-270m", timeout=120, retries=0)
-    clf = LLMClassifier(backend, index=embedded.index, mode="rag")
+    clf = LLMClassifier(backend, index=plain, mode="rag")
     for text in ("I'm late for my flight", "My baby is asleep in the back"):
         res = clf.classify(text)
         assert res.style in STYLES and res.level in {"L1", "L2", "L3"}
@@ -99,9 +99,9 @@ def test_zero_shot_and_the_cli(server: str, index_dir: Path) -> None:
     assert out["style"] in STYLES and out["backend"].endswith("(zero-shot)") and out["latency_ms"] > 0
 
 
-def test_generation_agents_for_real(server: str, embedded: EmbeddedClassifier, tmp_path: Path) -> None:
+def test_generation_agents_for_real(server: str, plain: RagIndex, tmp_path: Path) -> None:
     agent = OpenAIBackend(server, "gemma3-270m", timeout=120, retries=0)
-    gen = Generator([agent], agent, agent, embedded.embedder, existing=load_rag_dataset())
+    gen = Generator([agent], agent, agent, plain.embedder, existing=load_rag_dataset())
     configs = configurations(2, seed=3)
     counts = gen.run(configs, tmp_path)
     files = ("accepted", "ambiguous", "rejected", "failed")
