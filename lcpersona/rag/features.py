@@ -1,7 +1,8 @@
 """Hand-made lexical cues of the three styles, with negation and "too ..." complaints.
 
 Sentence embeddings place "drive faster" and "drive slower" close together; these cue counts give
-the learned head the direction. Each token is matched by prefix against small cue lists; a
+the learned head the direction. Each token is matched by prefix against small cue lists (less a
+few words that only start like a cue, :data:`NOT_CUES`); a
 negator ("not", "don't", "no", "less", "stop", "never", "without", "avoid", "neither", "nor")
 flips the cues in the next three tokens, and "too <speed word>" ("too fast", "too timid"), "slow
 <traffic>" or the rhetorical question "could you (possibly) go any slower?" is a complaint that
@@ -32,6 +33,10 @@ NORMAL = ("normal", "regular", "standard", "usual", "default", "moderat", "balan
           "sensibl", "reasonabl", "steady", "cruis", "unremarkabl", "unexceptional")  # fmt: skip
 NEGATORS = {"not", "don't", "dont", "no", "never", "less", "stop", "without", "avoid", "neither", "nor", "nothing",
             "cancel", "isn't", "aren't", "wasn't", "won't", "can't", "cannot", "nobody", "none"}  # fmt: skip
+#: Words that start like a cue but name no speed or care ("hardly", "later", "east", "painting").
+NOT_CUES = {"hardly", "hardware", "later", "lately", "latest", "latex", "rack", "racks", "racket", "rackets",
+            "east", "eastern", "easter", "eastbound", "easily", "paint", "paints", "painting", "paintings",
+            "painter", "napkin", "napkins", "scarf", "scarves", "software", "terrific", "icon", "icons"}  # fmt: skip
 CUE_NAMES: tuple[str, ...] = ("fast", "slow", "normal", "not_fast", "not_slow", "not_normal", "too_fast", "too_slow")
 #: "too <one of these>" is a complaint about speed that asks for the opposite ("too fast", "too timid").
 FAST_LITERAL = ("fast", "quick", "aggress", "sharp", "sport", "hard", "rough", "rush", "hast")
@@ -48,6 +53,8 @@ _TOKEN = re.compile(r"[a-z']+|[,.!?;]")
 def _cues(tokens: list[str], text: str) -> tuple[list[tuple[int, str]], set[int]]:
     found: list[tuple[int, str]] = []
     for i, tok in enumerate(tokens):
+        if tok in NOT_CUES:
+            continue
         for name, stems in (("fast", FAST), ("slow", SLOW), ("normal", NORMAL)):
             if any(" " not in s and tok.startswith(s) for s in stems):
                 found.append((i, name))

@@ -68,3 +68,33 @@ def test_the_rhetorical_rule_stays_out_of_requests(text: str) -> None:
     """ "any faster?" is read as the request it usually is; a negation or a statement is no question."""
     f = dict(zip(CUE_NAMES, cue_features([text])[0], strict=True))
     assert f["too_slow"] == 0.0 and np.sum(list(f.values())) == 1.0
+
+
+@pytest.mark.parametrize(
+    ("neutral", "cue", "name"),
+    [
+        ("There's hardly any traffic.", "Go hard.", "fast"),
+        ("I'll call them later.", "I'm late.", "fast"),
+        ("We're heading east.", "Take it easy.", "slow"),
+        ("The painting is on the back seat.", "The pain is bad today.", "slow"),
+        ("Pass me a napkin.", "I need a nap.", "slow"),
+    ],
+)
+def test_words_that_only_start_like_a_cue_are_no_cue(neutral: str, cue: str, name: str) -> None:
+    f = dict(zip(CUE_NAMES, cue_features([neutral, cue]).T, strict=True))
+    assert f[name].tolist() == [0.0, 1.0]
+
+
+@pytest.mark.parametrize(
+    ("with_cue", "without", "name"),
+    [
+        ("Drive fast.", "Drive.", "fast"),
+        ("Don't drive fast.", "Drive fast.", "not_fast"),
+        ("That was too slow.", "That was slow.", "too_slow"),
+        ("These slow trucks!", "Slow down, trucks ahead!", "too_slow"),
+        ("Not so fast, but steady.", "Steady.", "not_fast"),
+    ],
+)
+def test_each_cue_rule_as_a_minimal_pair(with_cue: str, without: str, name: str) -> None:
+    f = dict(zip(CUE_NAMES, cue_features([with_cue, without]).T, strict=True))
+    assert f[name].tolist() == [1.0, 0.0]
