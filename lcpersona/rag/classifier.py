@@ -1,10 +1,11 @@
 """The embedded default interpreter: deterministic, offline, no server.
 
-It retrieves the top-k examples from the FAISS index (as the RAG prompt would) and classifies
-with a small head trained on the RAG set: the mean of two logistic regressions, one on the MiniLM
-embedding, one on word/character TF-IDF, both with the lexical cue counts of
-:mod:`lcpersona.rag.features` appended. Hyper-parameters were chosen by 5-fold cross-validation on
-the RAG set only (docs/rag.md), never on the evaluation sets.
+It classifies with a small head trained on the RAG set: the mean of two logistic regressions, one
+on the embedding of MiniLM fine-tuned on the RAG set (:mod:`lcpersona.rag.finetune`), one on
+word/character TF-IDF, both with the lexical cue counts of :mod:`lcpersona.rag.features` appended;
+it retrieves the top-k examples in the same space for the explanation, and checks the domain with
+the frozen MiniLM. The level comes from :mod:`lcpersona.rag.levels`. Hyper-parameters were chosen
+by grouped cross-validation on the RAG set only (docs/rag.md), never on the evaluation sets.
 """
 
 from __future__ import annotations
