@@ -71,21 +71,6 @@ def test_the_rhetorical_rule_stays_out_of_requests(text: str) -> None:
 
 
 @pytest.mark.parametrize(
-    ("neutral", "cue", "name"),
-    [
-        ("There's hardly any traffic.", "Go hard.", "fast"),
-        ("I'll call them later.", "I'm late.", "fast"),
-        ("We're heading east.", "Take it easy.", "slow"),
-        ("The painting is on the back seat.", "The pain is bad today.", "slow"),
-        ("Pass me a napkin.", "I need a nap.", "slow"),
-    ],
-)
-def test_words_that_only_start_like_a_cue_are_no_cue(neutral: str, cue: str, name: str) -> None:
-    f = dict(zip(CUE_NAMES, cue_features([neutral, cue]).T, strict=True))
-    assert f[name].tolist() == [0.0, 1.0]
-
-
-@pytest.mark.parametrize(
     ("with_cue", "without", "name"),
     [
         ("Drive fast.", "Drive.", "fast"),
@@ -93,6 +78,12 @@ def test_words_that_only_start_like_a_cue_are_no_cue(neutral: str, cue: str, nam
         ("That was too slow.", "That was slow.", "too_slow"),
         ("These slow trucks!", "Slow down, trucks ahead!", "too_slow"),
         ("Not so fast, but steady.", "Steady.", "not_fast"),
+        # words that only start like a cue are no cue
+        ("Go hard.", "There's hardly any traffic.", "fast"),
+        ("I'm late.", "I'll call them later.", "fast"),
+        ("Take it easy.", "We're heading east.", "slow"),
+        ("The pain is bad today.", "The painting is on the back seat.", "slow"),
+        ("I need a nap.", "Pass me a napkin.", "slow"),
     ],
 )
 def test_each_cue_rule_as_a_minimal_pair(with_cue: str, without: str, name: str) -> None:
