@@ -880,7 +880,7 @@ def eval(
         typer.Option(help="Comma-separated; auto: zero-shot,retrieval,supervised (embedded) or zero-shot,rag (LLM)."),
     ] = "auto",
     sets: Annotated[
-        str, typer.Option(help="Comma-separated: explicit,mixed,implicit,holdout.")
+        str, typer.Option(help="Comma-separated: explicit,mixed,implicit,holdout,independent.")
     ] = "explicit,mixed,implicit",
     limit: Annotated[int | None, typer.Option(min=1, help="Only the first N commands of each set.")] = None,
     out: Annotated[str, typer.Option(help="Folder for eval.csv and the confusion matrices.")] = "eval-out",

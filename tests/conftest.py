@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
+
+from lcpersona.rag.index import default_cache_dir
 
 # Derived model files (the fine-tuned MiniLM, optimised ONNX graphs) depend only on the data and the
 # code: every test, and every process a test starts, shares the user's copy even where a test gives
 # itself an empty LCPERSONA_CACHE, so the one-time fine-tuning runs once, not once per test folder.
-os.environ.setdefault(
-    "LCPERSONA_MODELS", str(Path(os.environ.get("LCPERSONA_CACHE", Path.home() / ".cache" / "lcpersona")))
-)
+os.environ.setdefault("LCPERSONA_MODELS", str(default_cache_dir()))

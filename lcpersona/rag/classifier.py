@@ -159,13 +159,13 @@ class EmbeddedClassifier:
         #: what is off the topic); loaded only for commands the tuned model is not sure of (below)
         self.domain = plain_index(self.items, cache_dir) if self.tuned else self.index
         self.domain_threshold = domain_threshold(self.domain.vectors)
+        from lcpersona.rag.crossval import UNCALIBRATED, shipped_calibration
+
+        # the tuned classifier's calibration, measured with a fine-tune per fold (benchmarks/rag_cv.py)
+        self._calibration = shipped_calibration(self.items) if self.tuned else dict(UNCALIBRATED)
         #: a tuned cosine to the RAG set at or above this is in the domain without the frozen check
         #: (the median held-out cosine of the grouped CV, shipped with the calibration); 1.01: always check
-        self.domain_sure = 1.01
-        if self.tuned:
-            from lcpersona.rag.crossval import shipped_calibration
-
-            self.domain_sure = (shipped_calibration(self.items) or {}).get("domain_sure", 1.01)
+        self.domain_sure = self._calibration["domain_sure"]
         self._fit(cache_dir)
 
     def _fit(self, cache_dir: str | None) -> None:
@@ -174,15 +174,15 @@ class EmbeddedClassifier:
         settings = {"c_embed": C_EMBED, "c_tfidf": C_TFIDF, "embed_weight": EMBED_WEIGHT, "cue_weight": CUE_WEIGHT}
 
         def fit() -> TwoHeads:
-            from lcpersona.rag.crossval import grouped_cv, shipped_temperature
+            from lcpersona.rag.crossval import grouped_cv
 
             heads = TwoHeads(
                 c_embed=C_EMBED, c_tfidf=C_TFIDF, embed_weight=EMBED_WEIGHT, random_state=self.random_state
             )
             heads.fit(texts, self.index.vectors, y, extra=CUE_WEIGHT * cue_features(texts))
             # confidences calibrated on held-out folds: the temperature of the grouped cross-validation
-            if self.tuned:  # measured with a fine-tune per fold (benchmarks/rag_cv.py), shipped
-                heads.temperature = shipped_temperature(self.items)
+            if self.tuned:
+                heads.temperature = self._calibration["temperature"]
             else:
                 cv = grouped_cv(self.items, self.index.vectors, random_state=self.random_state)
                 heads.temperature = cv.temperature
@@ -192,9 +192,7 @@ class EmbeddedClassifier:
             texts, y, embedder=self.embedder.id, random_state=self.random_state, calibrated=True, **settings
         )
         if self.tuned:
-            from lcpersona.rag.crossval import load_calibration
-
-            key["calibration"] = (load_calibration() or {}).get("temperature")
+            key["calibration"] = self._calibration["temperature"]
         self._heads = cached_heads("embedded_heads", key, fit, cache_dir)
         self.classes = self._heads.classes
 

@@ -33,6 +33,7 @@ from lcpersona.rag.dataset import Command
 
 __all__ = [
     "GROUP_COSINE",
+    "UNCALIBRATED",
     "CrossValidation",
     "calibrate",
     "calibration_key",
@@ -258,23 +259,23 @@ def load_calibration() -> dict[str, object] | None:
     return cal if isinstance(cal, dict) else None
 
 
-def shipped_calibration(items: Sequence[Command]) -> dict[str, float] | None:
+#: Without a matching calibration: no temperature, and the frozen domain check for every command.
+UNCALIBRATED: dict[str, float] = {"temperature": 1.0, "domain_sure": 1.01}
+
+
+def shipped_calibration(items: Sequence[Command]) -> dict[str, float]:
     """``temperature`` and ``domain_sure`` of the shipped calibration when its key matches
-    ``items`` and the code, else None."""
+    ``items`` and the code; otherwise :data:`UNCALIBRATED`, with a warning."""
     cal = load_calibration()
     if cal is not None and cal.get("key") == calibration_key(items):
         return {"temperature": float(cal["temperature"]), "domain_sure": float(cal["domain_sure"])}  # type: ignore[arg-type]
-    return None
-
-
-def shipped_temperature(items: Sequence[Command]) -> float:
-    """The fine-tuned classifier's temperature from the shipped calibration when its key matches
-    ``items`` and the code; otherwise 1 (uncalibrated), with a warning."""
-    cal = shipped_calibration(items)
-    if cal is not None:
-        return cal["temperature"]
     log.warning(
         "no calibration for this training set and code: confidences are uncalibrated "
         "(python benchmarks/rag_cv.py --write-calibration writes one)"
     )
-    return 1.0
+    return dict(UNCALIBRATED)
+
+
+def shipped_temperature(items: Sequence[Command]) -> float:
+    """The fine-tuned classifier's temperature (:func:`shipped_calibration`)."""
+    return shipped_calibration(items)["temperature"]
