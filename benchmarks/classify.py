@@ -2,8 +2,9 @@
 throughput, and the cold start of ``lcpersona classify "text"`` as a new process (median of 3,
 caches present: the fine-tuned model, the index, the fitted heads, the optimised ONNX graphs), with
 its peak memory. An in-domain command needs the fine-tuned MiniLM only; an off-domain one also the
-frozen MiniLM of the domain check (its cold start is measured too, and with the sentence-
-transformers frozen model, ``LCPERSONA_EMBEDDER=torch``, side by side). ``frozen_check_share`` is
+frozen MiniLM of the domain check, which the CLI's single command loads after releasing the tuned
+one (``low_memory``; its cold start is measured too, and with the sentence-transformers frozen
+model, ``LCPERSONA_EMBEDDER=torch``, side by side). ``frozen_check_share`` is
 the share of the 240 evaluation commands that needed the frozen check.
 
     python benchmarks/classify.py [--json]

@@ -266,7 +266,7 @@ def drive(
             style = st0.value
             passenger_info = {"id": passenger, "turn": None, "after": {"style": style, "intensity": intensity}}
     elif command_text is not None:
-        clf = _interpreter(backend, "auto", model, base_url, 3, fallback, 30.0)
+        clf = _interpreter(backend, "auto", model, base_url, 3, fallback, 30.0, single=True)
         try:
             interpretation = clf.classify(command_text)
         finally:
@@ -681,8 +681,9 @@ def _mode(backend: str, mode: str) -> str:
 
 
 def _interpreter(backend: str, mode: str, model: str | None, base_url: str | None, k: int, fallback: bool,
-                 timeout: float) -> Any:  # fmt: skip
-    """The classifier for --backend/--mode (embedded needs no server)."""
+                 timeout: float, *, single: bool = False) -> Any:  # fmt: skip
+    """The classifier for --backend/--mode (embedded needs no server). ``single``: one command, then
+    the process ends, so the embedded classifier holds one MiniLM at a time (``low_memory``)."""
     from lcpersona.rag.classifier import (
         EmbeddedClassifier,
         RetrievalVoteClassifier,
@@ -696,13 +697,13 @@ def _interpreter(backend: str, mode: str, model: str | None, base_url: str | Non
             return ZeroShotEmbeddingClassifier()
         if mode == "retrieval":
             return RetrievalVoteClassifier(k=k)
-        return EmbeddedClassifier(k=k)
+        return EmbeddedClassifier(k=k, low_memory=single)
     from lcpersona.rag.backends import make_backend
     from lcpersona.rag.llm import LLMClassifier
 
     chat = make_backend(backend, base_url=base_url, model=model, timeout=timeout)  # checks the URL first
     # the paper's retrieval (frozen MiniLM) for the prompts; the embedded classifier only as the fallback
-    backup = EmbeddedClassifier(k=k) if fallback else None
+    backup = EmbeddedClassifier(k=k, low_memory=single) if fallback else None
     return LLMClassifier(chat, index=plain_index(), mode=mode, k=k, fallback=backup)
 
 
@@ -754,7 +755,7 @@ def _passenger_turn(
     from lcpersona.rag.feedback import FeedbackRecognizer
 
     check_passenger(passenger)
-    clf = _interpreter(backend, mode, model, base_url, k, fallback, timeout)
+    clf = _interpreter(backend, mode, model, base_url, k, fallback, timeout, single=True)
     try:
         with ProfileStore() as store:
             return take_turn(store, passenger, text, interpreter=clf, recognizer=FeedbackRecognizer())
@@ -831,7 +832,7 @@ def classify(
     if input is None:
         if text is None or not text.strip():
             raise RagError('The command is empty; give a sentence such as "I\'m late for my flight".')
-        clf = _interpreter(backend, mode, model, base_url, k, fallback, timeout)
+        clf = _interpreter(backend, mode, model, base_url, k, fallback, timeout, single=True)
         try:
             res = clf.classify(text)
         finally:

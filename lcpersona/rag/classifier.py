@@ -127,6 +127,9 @@ class EmbeddedClassifier:
         k: retrieved examples per command (3, as in the paper).
         cache_dir: where the FAISS index is kept (default: ``$LCPERSONA_CACHE``).
         random_state: seed of the heads' solvers.
+        low_memory: hold one MiniLM in memory at a time: the tuned model is released before the
+            frozen one of the domain check loads, and loads again on the next call (about 0.2 s
+            each time; the CLI's single command, where the process ends after one answer).
     """
 
     backend_id = "embedded (supervised)"
@@ -139,6 +142,7 @@ class EmbeddedClassifier:
         k: int = 3,
         cache_dir: str | None = None,
         random_state: int = 0,
+        low_memory: bool = False,
     ) -> None:
         if k < 1:
             raise RagError(
@@ -155,6 +159,7 @@ class EmbeddedClassifier:
         self.k = k
         self.index = RagIndex.load_or_build(self.items, self.embedder, cache_dir)
         self.random_state = random_state
+        self.low_memory = low_memory
         #: the domain check's space: the frozen MiniLM (a tuned embedding keeps the styles apart, not
         #: what is off the topic); loaded only for commands the tuned model is not sure of (below)
         self.domain = plain_index(self.items, cache_dir) if self.tuned else self.index
@@ -219,7 +224,11 @@ class EmbeddedClassifier:
         out = np.full(len(texts), np.inf)
         need = [r for r in range(len(texts)) if not reasons[r] and best[r] < self.domain_sure]
         if need:
+            if self.low_memory:
+                _release(self.embedder)
             top, _ = self.domain.search(self.domain.embedder.encode([texts[r] for r in need]), 1)
+            if self.low_memory:
+                _release(self.domain.embedder)
             out[need] = top[:, 0]
         return out
 
@@ -278,6 +287,13 @@ class EmbeddedClassifier:
                 )
             )
         return out
+
+
+def _release(embedder: Embedder) -> None:
+    """Free an embedder's model where it can be (it loads again on its next use)."""
+    release = getattr(embedder, "release", None)
+    if callable(release):
+        release()
 
 
 def plain_index(items: Sequence[Command] | None = None, cache_dir: str | None = None) -> RagIndex:

@@ -73,6 +73,10 @@ class MiniLMEmbedder:
         )  # fmt: skip
         return np.ascontiguousarray(vec, dtype=np.float32)
 
+    def release(self) -> None:
+        """Free the loaded model (the next :meth:`encode` loads it again)."""
+        self._model = None
+
 
 class OnnxMiniLMEmbedder:
     """all-MiniLM-L6-v2 as int8 ONNX through onnxruntime: tokenise (the model's tokenizer.json,
@@ -157,6 +161,10 @@ class OnnxMiniLMEmbedder:
             except OSError:
                 tmp.unlink(missing_ok=True)
         return session
+
+    def release(self) -> None:
+        """Free the loaded model (the next :meth:`encode` loads it again)."""
+        self._session = None  # onnxruntime frees the weights and the session's arena with it
 
     def encode(self, texts: Sequence[str]) -> Matrix:
         session, tok = self._load()

@@ -59,6 +59,21 @@ def test_the_embedded_interpreter_abstains_out_of_domain(embedded: EmbeddedClass
         assert refused == [], (s, refused)
 
 
+def test_low_memory_holds_one_model_and_answers_the_same(embedded: EmbeddedClassifier, index_dir: Path) -> None:
+    """The CLI's single command: the tuned MiniLM is released before the frozen domain check loads,
+    and the frozen one after it; every answer is the same as with both models held."""
+    lean = EmbeddedClassifier(cache_dir=str(index_dir), low_memory=True)
+    texts = ["The capital of France is Paris.", "I'm late for my flight", "asdkjh qwe zzzt", "Take it easy, please."]
+    for text in texts:
+        a = lean.classify(text)
+        if a.uncertain:  # the frozen check ran: neither model is left loaded
+            assert lean.embedder._session is None and lean.domain.embedder._session is None  # type: ignore[attr-defined]
+        b = embedded.classify(text)  # (the frozen embedder is shared: this loads it again)
+        assert (a.style, a.level, a.uncertain, a.reason) == (b.style, b.level, b.uncertain, b.reason), text
+        assert a.confidence == pytest.approx(b.confidence, abs=1e-6)
+    assert embedded.low_memory is False and lean.embedder._session is not None  # type: ignore[attr-defined]
+
+
 @pytest.mark.parametrize("text", ["我很着急", "Fahr bitte schneller, ich bin spät dran.", "\x01\x02\x03", "???"])
 def test_classify_json_says_uncertain(text: str, index_dir: Path) -> None:
     res = CliRunner().invoke(app, ["classify", text, "--json"], env={"LCPERSONA_CACHE": str(index_dir)})
