@@ -840,7 +840,8 @@ def classify(
         if as_json:
             typer.echo(json.dumps(res.as_dict(explain=explain)))
             return
-        typer.echo(f"style: {res.style}  level: {res.level}  confidence: {res.confidence:.2f}  backend: {res.backend}")
+        typer.echo(f"style: {res.style}  level: {res.level} (intensity {res.intensity:.2f})  "
+                   f"confidence: {res.confidence:.2f}  backend: {res.backend}")  # fmt: skip
         if res.uncertain:
             typer.echo(f"  uncertain: {res.reason} (the safe default: normal L2)")
         if res.fallback_from:

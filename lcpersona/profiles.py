@@ -3,7 +3,9 @@ said, kept in SQLite under the cache folder (``$LCPERSONA_CACHE/profiles.sqlite`
 
 How a turn moves the profile (:func:`apply_turn`; steps: small 0.1, normal 0.2, large 0.4):
 
-- ``request``: sets the style and the intensity of the interpreted level (L1 0.2, L2 0.5, L3 0.8);
+- ``request``: sets the style and the interpreted intensity: the wording's X on the dial
+  (:func:`lcpersona.rag.levels.intensity_score`: "a tiny bit faster" 0.1, "a bit" 0.2, none 0.5,
+  "much" 0.8, "extremely" 0.9, "as fast as possible" 1.0), else its level's (L1 0.2, L2 0.5, L3 0.8);
 - ``more`` / ``less``: intensity up / down within the style; below 0 an aggressive or
   conservative passenger moves to normal at 0.5, normal stays at 0; 1 is the top;
 - ``livelier`` / ``calmer``: along the ladder of dynamism, conservative 1 -> 0, normal,
@@ -90,9 +92,12 @@ def apply_turn(style: Style, intensity: float, kind: str, delta: float, *, level
     return style, _clip(x)
 
 
-def apply_request(style: str, level: str) -> tuple[Style, float]:
-    """The (style, intensity) a request sets: the level's intensity."""
-    return Style.parse(style), LEVEL_INTENSITY[Level.parse(level or "L2")]
+def apply_request(style: str, level: str, intensity: float | None = None) -> tuple[Style, float]:
+    """The (style, intensity) a request sets: its interpreted ``intensity`` (clipped to [0, 1]), else
+    its level's."""
+    if intensity is None:
+        return Style.parse(style), LEVEL_INTENSITY[Level.parse(level or "L2")]
+    return Style.parse(style), min(max(float(intensity), 0.0), 1.0)
 
 
 @dataclass(frozen=True)
@@ -225,13 +230,16 @@ class ProfileStore:
 
     def record(
         self, passenger: str, text: str, kind: str, *, step: str = "", delta: float = 0.0, style: str = "",
-        level: str = "", interpretation: dict[str, Any] | None = None,
+        level: str = "", intensity: float | None = None, interpretation: dict[str, Any] | None = None,
     ) -> HistoryEntry:  # fmt: skip
         """Apply one turn to the passenger's profile and append it to the history, atomically."""
         check_passenger(passenger)
         with self._transaction() as db:
             before = self._state(db, passenger) or DEFAULT_STATE
-            after = apply_request(style, level) if kind == "request" else apply_turn(before[0], before[1], kind, delta)
+            if kind == "request":
+                after = apply_request(style, level, intensity)
+            else:
+                after = apply_turn(before[0], before[1], kind, delta)
             now = time.time()
             db.execute(
                 "INSERT INTO profiles VALUES (?, ?, ?, ?) ON CONFLICT(passenger) DO UPDATE SET "
@@ -301,6 +309,7 @@ def take_turn(store: ProfileStore, passenger: str, text: str, *, interpreter: An
         interpretation = interpreter.classify(text)
         entry = store.record(
             passenger, text, "request", style=interpretation.style, level=interpretation.level,
+            intensity=getattr(interpretation, "intensity", None),
             interpretation={**interpretation.as_dict(), "turn": turn.as_dict()},
         )  # fmt: skip
     else:

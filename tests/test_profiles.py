@@ -49,6 +49,24 @@ def test_turns_move_the_profile_by_the_documented_steps(
     assert apply_turn(state[0], state[1], kind, delta) == (after[0], pytest.approx(after[1]))
 
 
+def test_a_request_sets_the_interpreted_intensity(tmp_path: Path) -> None:
+    env = {"LCPERSONA_CACHE": str(tmp_path)}
+    cases = [("cat", "Drive extremely carefully.", "conservative", 0.9),
+             ("dan", "I'm late for my flight.", "aggressive", 0.5)]  # fmt: skip
+    for who, text, style, x in cases:
+        res = runner.invoke(app, ["classify", text, "--passenger", who, "--json"], env=env)
+        assert res.exit_code == 0, res.output
+        out = json.loads(res.stdout)
+        assert out["passenger"]["turn"]["kind"] == "request" and out["intensity"] == pytest.approx(x)
+        assert out["passenger"]["after"] == {"style": style, "intensity": pytest.approx(x)}
+    with ProfileStore(tmp_path / "profiles.sqlite") as store:
+        # the finer X is kept; without one a request takes its level's position; out of range is clipped
+        assert store.record("eve", "x", "request", style="aggressive", level="L1", intensity=0.1).after == (
+            "aggressive", pytest.approx(0.1))  # fmt: skip
+        assert store.record("eve", "x", "request", style="aggressive", level="L3").after == ("aggressive", 0.8)
+        assert store.record("eve", "x", "request", style="aggressive", intensity=1.7).after == ("aggressive", 1.0)
+
+
 def test_store_records_resets_and_refuses_bad_input(tmp_path: Path) -> None:
     db = tmp_path / "p.sqlite"
     with ProfileStore(db) as store:

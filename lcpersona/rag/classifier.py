@@ -10,6 +10,7 @@ by grouped cross-validation on the RAG set only (docs/rag.md), never on the eval
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from lcpersona.errors import RagError
+from lcpersona.intensity import LEVEL_INTENSITY
 from lcpersona.params import Level, Style
 from lcpersona.rag.abstain import SAFE_LEVEL, SAFE_STYLE, check_text, domain_threshold
 from lcpersona.rag.dataset import Command, load_rag_dataset
@@ -25,7 +27,7 @@ from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.features import cue_features
 from lcpersona.rag.heads import TwoHeads, cached_heads, model_key
 from lcpersona.rag.index import Hit, RagIndex
-from lcpersona.rag.levels import intensity_cue
+from lcpersona.rag.levels import intensity_cue, intensity_score, level_of
 
 __all__ = [
     "STYLE_DESCRIPTIONS",
@@ -68,6 +70,9 @@ class Interpretation:
         error: the failure of that backend ("" if none).
         uncertain: the text could not be interpreted (:mod:`lcpersona.rag.abstain`): the style is
             the safe default (normal L2) with confidence 0, and ``reason`` says why.
+        intensity: how strongly to drive the style, X in [0, 1] on the intensity dial
+            (:func:`lcpersona.rag.levels.intensity_score`; ``level`` is its tercile); by default the
+            level's position (L1 0.2, L2 0.5, L3 0.8).
     """
 
     text: str
@@ -83,6 +88,11 @@ class Interpretation:
     probabilities: dict[str, float] = field(default_factory=dict)
     uncertain: bool = False
     reason: str = ""
+    intensity: float = math.nan
+
+    def __post_init__(self) -> None:
+        if math.isnan(self.intensity):
+            object.__setattr__(self, "intensity", LEVEL_INTENSITY[Level.parse(self.level or "L2")])
 
     @classmethod
     def abstain(cls, text: str, reason: str, *, backend: str, latency_ms: float = 0.0, **extra: Any) -> Interpretation:
@@ -98,6 +108,7 @@ class Interpretation:
             "text": self.text,
             "style": self.style,
             "level": self.level,
+            "intensity": round(self.intensity, 4),
             "confidence": round(self.confidence, 4),
             "uncertain": self.uncertain,
             "reason": self.reason or None,
@@ -264,9 +275,9 @@ class EmbeddedClassifier:
                     )
                 )  # fmt: skip
                 continue
-            # the level from intensity words only: the retrieved examples' level vote scored below always-L2
-            # on the RAG set (leave-one-out 76.7 % against 81.0 %; intensity words alone 85.6 %)
-            level = intensity_cue(text) or Level.L2.value
+            # the intensity, and its level, from the degree words only: the retrieved examples' level vote scored
+            # below always-L2 on the RAG set (leave-one-out 76.7 % against 81.0 %; degree words 90.1 %)
+            x = _wording_intensity(text)
             same = [h for h in hits if h[0].style == style]
             why = (
                 "closest examples: " + "; ".join(f"'{h[0].text}' ({h[0].style})" for h in hits[:2])
@@ -277,7 +288,8 @@ class EmbeddedClassifier:
                 Interpretation(
                     text=text,
                     style=Style.parse(style).value,
-                    level=level,
+                    level=level_of(x),
+                    intensity=x,
                     confidence=float(p.max()),
                     rationale=f"{len(same)} of {len(hits)} {why}",
                     backend=self.backend_id,
@@ -287,6 +299,12 @@ class EmbeddedClassifier:
                 )
             )
         return out
+
+
+def _wording_intensity(text: str) -> float:
+    """X on the intensity dial from the command's degree words; the neutral 0.5 without any."""
+    x = intensity_score(text)
+    return LEVEL_INTENSITY[Level.L2] if x is None else x
 
 
 def _release(embedder: Embedder) -> None:
@@ -337,7 +355,8 @@ class ZeroShotEmbeddingClassifier:
             style = self.classes[int(np.argmax(row))]
             out.append(
                 Interpretation(
-                    text=text, style=style, level=intensity_cue(text) or "L2", confidence=float(p.max()),
+                    text=text, style=style, level=level_of(x := _wording_intensity(text)), intensity=x,
+                    confidence=float(p.max()),
                     rationale=f"closest style description: {style}", backend=self.backend_id, latency_ms=per,
                     probabilities={c: float(v) for c, v in zip(self.classes, p, strict=True)},
                 )

@@ -19,13 +19,28 @@ manoeuvre, and stay L2 (the RAG set labels them so). The rule, checked on the RA
 - Otherwise there is no cue (the caller's default: L2).
 
 A small word wins over a large one in the same sentence ("a little slower, not much").
+
+**A continuous intensity first, the level from it.** The wording is placed on the intensity dial X
+in [0, 1] of :mod:`lcpersona.intensity`, where L1, L2 and L3 sit at 0.2, 0.5 and 0.8 (the
+quantiles of the derived table): a very small degree word ("a tiny bit", "a smidge", "ever so
+slightly", "marginally", "a tad") 0.1, a small one 0.2, no degree word 0.5, a large one 0.8, an
+extreme or doubled one ("extremely", "massively", "much much") 0.9, a superlative 1.0
+(:func:`intensity_score`). The level is the tercile of X (:func:`level_of`: L1 below 1/3, L3
+above 2/3), so the three levels are exactly those of the rule above, and a passenger's profile
+keeps the finer X (a request for "a tiny bit faster" starts at 0.1, not at L1's 0.2). A command
+that names only a situation has no degree word and sits at 0.5: in the RAG set such situations
+are labelled L2 and L3 alike ("I'm late for my flight" L3, "I'm running late" L2), and neither a
+learned level head nor a rule for acute situations predicted them better than L2 (docs/rag.md).
 """
 
 from __future__ import annotations
 
 import re
 
-__all__ = ["LARGE_DEGREE", "SMALL_DEGREE", "intensity_cue"]
+from lcpersona.intensity import LEVEL_INTENSITY
+from lcpersona.params import Level
+
+__all__ = ["LARGE_DEGREE", "SMALL_DEGREE", "intensity_cue", "intensity_score", "level_of"]
 
 #: Small degree words (L1; a small step in feedback). Multi-word ones are matched as phrases.
 SMALL_DEGREE: tuple[str, ...] = (
@@ -38,6 +53,14 @@ LARGE_DEGREE: tuple[str, ...] = (
     "seriously", "considerably", "significantly", "a great deal", "totally", "completely", "properly",
     "incredibly", "so much",
 )  # fmt: skip
+#: Degree words that go further than their class: X 0.1 (small) and 0.9 (large); the rest 0.2 and 0.8.
+TINY_DEGREE = frozenset({"a tiny bit", "a smidge", "a hair", "ever so slightly", "marginally", "a fraction",
+                         "a wee bit", "a tad"})  # fmt: skip
+EXTREME_DEGREE = frozenset({"extremely", "massively", "hugely", "incredibly", "totally", "completely", "so much",
+                            "seriously"})  # fmt: skip
+#: X of each kind of degree word (see the module docstring): the dial's level positions, and beyond.
+X_SMALL, X_NEUTRAL, X_LARGE = (LEVEL_INTENSITY[lv] for lv in (Level.L1, Level.L2, Level.L3))
+X_TINY, X_EXTREME, X_SUPERLATIVE = 0.1, 0.9, 1.0
 #: Prefixes of manner words: what a degree word must modify to set the level.
 MANNER: tuple[str, ...] = (
     "fast", "quick", "slow", "speed", "pace", "careful", "caution", "cautious", "gentl", "smooth", "calm",
@@ -80,20 +103,37 @@ def _negated(tokens: list[str], start: int) -> bool:
     return any(t in _NEGATORS for t in tokens[max(start - 3, 0) : start])
 
 
-def intensity_cue(text: str) -> str:
-    """``"L1"`` / ``"L3"`` when the wording says to change the driving a little / a lot, else ``""``
-    (see the module docstring)."""
+def intensity_score(text: str) -> float | None:
+    """Where the wording puts the command on the intensity dial X in [0, 1], or None when it has no
+    degree word that modifies the driving (the caller's default: 0.5); see the module docstring."""
     t = text.lower().replace("\u2019", "'")
     tokens = _WORD.findall(t)
     small = [s for s in _phrases(tokens, SMALL_DEGREE) if _modifies_manner(tokens, *s) and not _negated(tokens, s[0])]
     if small:
-        return "L1"
+        return X_TINY if any(" ".join(tokens[a:b]) in TINY_DEGREE for a, b in small) else X_SMALL
     for m in _SUPERLATIVE.finditer(t):
         before = _WORD.findall(t[: m.start()])
         if (m.group("manner") is None or m.group("manner").startswith(MANNER)) and not _negated(before, len(before)):
-            return "L3"
+            return X_SUPERLATIVE
     large = _phrases(tokens, LARGE_DEGREE) + [
         (i, i + 1) for i, w in enumerate(tokens[:-1]) if w == "way" and tokens[i + 1] in _WAY_BEFORE
     ]
     large = [s for s in large if _modifies_manner(tokens, *s) and not _negated(tokens, s[0])]
-    return "L3" if large else ""
+    if not large:
+        return None
+    ends = {b for _, b in large}
+    doubled = any(a in ends for a, _ in large)  # "much much faster", "really very careful"
+    extreme = any(" ".join(tokens[a:b]) in EXTREME_DEGREE for a, b in large)
+    return X_EXTREME if doubled or extreme else X_LARGE
+
+
+def level_of(x: float) -> str:
+    """The level of an intensity X: its tercile (L1 below 1/3, L3 above 2/3, else L2)."""
+    return "L1" if x < 1 / 3 else "L3" if x > 2 / 3 else "L2"
+
+
+def intensity_cue(text: str) -> str:
+    """``"L1"`` / ``"L3"`` when the wording says to change the driving a little / a lot, else ``""``
+    (the level of :func:`intensity_score`)."""
+    x = intensity_score(text)
+    return "" if x is None or level_of(x) == "L2" else level_of(x)

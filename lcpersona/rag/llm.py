@@ -3,6 +3,7 @@ ask for schema-constrained JSON, parse it with one repair retry."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -89,13 +90,10 @@ class LLMClassifier:
         except LLMError as exc:
             if self.fallback is None:
                 raise
-            alt = self.fallback.classify(text)
-            return Interpretation(
-                text=alt.text, style=alt.style, level=alt.level, confidence=alt.confidence,
-                rationale=alt.rationale, backend=alt.backend, retrieved=alt.retrieved,
-                latency_ms=(time.perf_counter() - t0) * 1e3, fallback_from=self.backend.id, error=str(exc),
-                probabilities=alt.probabilities,
-            )  # fmt: skip
+            alt = self.fallback.classify(text)  # all of its answer (an abstention stays one), and where it came from
+            return dataclasses.replace(
+                alt, latency_ms=(time.perf_counter() - t0) * 1e3, fallback_from=self.backend.id, error=str(exc)
+            )
         return Interpretation(
             text=text,
             style=ans.style,

@@ -29,6 +29,11 @@ def test_classify_json_and_explain(env: dict[str, str]) -> None:
     )
     assert 0.5 < out["confidence"] <= 1.0 and len(out["retrieved"]) == 3
     assert out["retrieved"][0]["score"] >= out["retrieved"][2]["score"]
+    # the wording's intensity on the dial, and the level as its tercile, in JSON and in the text output
+    tiny = json.loads(runner.invoke(app, ["classify", "Drive a tiny bit faster.", "--json"], env=env).stdout)
+    assert (tiny["style"], tiny["level"], tiny["intensity"]) == ("aggressive", "L1", 0.1)
+    text = runner.invoke(app, ["classify", "Drive a tiny bit faster."], env=env).stdout
+    assert text.startswith("style: aggressive  level: L1 (intensity 0.10)  confidence: ")
 
 
 @pytest.mark.parametrize("text", ["", "   "])

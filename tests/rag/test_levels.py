@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from lcpersona.rag.dataset import load_rag_dataset
-from lcpersona.rag.levels import intensity_cue
+from lcpersona.rag.dataset import EVAL_SETS, HOLDOUT, load_eval_set, load_rag_dataset
+from lcpersona.rag.levels import intensity_cue, intensity_score, level_of
 
 
 @pytest.mark.parametrize(
@@ -64,3 +64,38 @@ def test_the_rule_beats_always_l2_on_the_rag_set() -> None:
     assert len(labelled) == 654
     assert always == pytest.approx(0.823, abs=0.001)
     assert rule == pytest.approx(0.901, abs=0.002)
+
+
+@pytest.mark.parametrize(
+    ("graded", "plain", "x"),
+    [
+        ("Go a tiny bit faster.", "Go a bit faster.", (0.1, 0.2)),
+        ("Speed up a tad.", "Speed up a touch.", (0.1, 0.2)),
+        ("Drive extremely carefully.", "Drive very carefully.", (0.9, 0.8)),
+        ("Much much faster!", "Much faster!", (0.9, 0.8)),
+        ("As fast as possible.", "Much faster.", (1.0, 0.8)),
+    ],
+)
+def test_the_continuous_intensity_grades_the_degree_words(graded: str, plain: str, x: tuple[float, float]) -> None:
+    assert (intensity_score(graded), intensity_score(plain)) == pytest.approx(x)
+    # the finer X keeps the level of the rule: its tercile
+    assert intensity_cue(graded) == intensity_cue(plain) == level_of(x[0])
+
+
+def test_the_intensity_orders_the_wording_and_its_terciles_are_the_levels() -> None:
+    ladder = ["Drive a tiny bit faster.", "Drive a bit faster.", "Drive faster.", "Drive much faster.",
+              "Drive extremely fast.", "Drive as fast as possible."]  # fmt: skip
+    xs = [intensity_score(t) for t in ladder]
+    assert xs[2] is None  # no degree word: the caller's neutral 0.5
+    graded = [x for x in xs if x is not None]
+    assert graded == sorted(graded) and len(set(graded)) == len(graded)
+    assert [level_of(x) for x in (0.0, 0.33, 0.34, 0.5, 0.66, 0.67, 1.0)] == ["L1", "L1", "L2", "L2", "L2", "L3", "L3"]
+    assert intensity_score("I'm not very tired.") is None and intensity_score("Don't go much faster.") is None
+
+
+def test_every_shipped_command_gets_the_level_of_its_intensity() -> None:
+    texts = [c.text for c in load_rag_dataset()] + [c.text for s in (*EVAL_SETS, HOLDOUT) for c in load_eval_set(s)]
+    for t in texts:
+        x = intensity_score(t)
+        assert intensity_cue(t) == ("" if x is None or level_of(x) == "L2" else level_of(x)), t
+    assert sum(intensity_score(t) in (0.1, 0.9, 1.0) for t in texts) > 20  # the finer grades do occur
