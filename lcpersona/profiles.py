@@ -307,6 +307,10 @@ def take_turn(store: ProfileStore, passenger: str, text: str, *, interpreter: An
     interpretation = None
     if turn.kind == "request":
         interpretation = interpreter.classify(text)
+        if getattr(interpretation, "uncertain", False):  # not a readable driving request: nothing changes
+            entry = store.record(passenger, text, "keep", interpretation={**interpretation.as_dict(),
+                                                                          "turn": turn.as_dict()})  # fmt: skip
+            return TurnResult(turn, interpretation, entry, interpretation.reason)
         entry = store.record(
             passenger, text, "request", style=interpretation.style, level=interpretation.level,
             intensity=getattr(interpretation, "intensity", None),

@@ -12,8 +12,11 @@ confidence 0) when the text
 5. is unlike every command of the RAG set: its best cosine to them is below the 0.5 % quantile of
    the RAG commands' own best cosines to one another (``"outside the domain"``).
 
-Rules 1-4 are checked before any model runs (an LLM backend is not asked either); rule 5 needs
-the embedding. Only English is supported: no multilingual sentence model installs here offline.
+6. is an in-car request that says nothing about the driving ("play some music", "call Mum"):
+   :mod:`lcpersona.rag.offtopic` (``"not about the driving"``).
+
+Rules 1-4 are checked before any model runs (an LLM backend is not asked either); rules 5 and 6
+need the embedding. Only English is supported: no multilingual sentence model installs here offline.
 """
 
 from __future__ import annotations

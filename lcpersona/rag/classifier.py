@@ -28,6 +28,7 @@ from lcpersona.rag.features import cue_features
 from lcpersona.rag.heads import TwoHeads, cached_heads, model_key
 from lcpersona.rag.index import Hit, RagIndex
 from lcpersona.rag.levels import intensity_cue, intensity_score, level_of
+from lcpersona.rag.offtopic import OffTopicCheck
 
 __all__ = [
     "STYLE_DESCRIPTIONS",
@@ -182,6 +183,8 @@ class EmbeddedClassifier:
         #: a tuned cosine to the RAG set at or above this is in the domain without the frozen check
         #: (the median held-out cosine of the grouped CV, shipped with the calibration); 1.01: always check
         self.domain_sure = self._calibration["domain_sure"]
+        self._cache_dir = cache_dir
+        self._off: OffTopicCheck | None = None  # rule 6, fitted or loaded on first use
         self._fit(cache_dir)
 
     def _fit(self, cache_dir: str | None) -> None:
@@ -227,21 +230,40 @@ class EmbeddedClassifier:
     def retrieve(self, text: str, k: int | None = None) -> list[Hit]:
         return self.index.retrieve(self.embedder.encode([text])[0], k or self.k)
 
-    def _domain_cosines(self, texts: Sequence[str], best: np.ndarray, reasons: list[str]) -> np.ndarray:
-        """Each command's best cosine to the RAG set in the domain check's space: the tuned ``best``
-        where it is at least ``domain_sure``, else the frozen MiniLM's (encoded for those only)."""
+    def _domain_checks(
+        self, texts: Sequence[str], vec: np.ndarray, best: np.ndarray, reasons: list[str]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Each command's best cosine to the RAG set in the domain check's space (the tuned ``best``
+        where it is at least ``domain_sure``, else the frozen MiniLM's, encoded for those only) and
+        its probability of being an in-car request about something else (rule 6, asked for the same
+        commands; 0 for the others)."""
+        p_off = np.zeros(len(texts))
         if self.domain is self.index:
-            return np.asarray(best, dtype=float)
-        out = np.full(len(texts), np.inf)
-        need = [r for r in range(len(texts)) if not reasons[r] and best[r] < self.domain_sure]
-        if need:
+            need = [r for r in range(len(texts)) if not reasons[r]]
+            cos, frozen = np.asarray(best, dtype=float), vec[need]
+        else:
+            cos = np.full(len(texts), np.inf)
+            need = [r for r in range(len(texts)) if not reasons[r] and best[r] < self.domain_sure]
+            if not need:
+                return cos, p_off
             if self.low_memory:
                 _release(self.embedder)
-            top, _ = self.domain.search(self.domain.embedder.encode([texts[r] for r in need]), 1)
+            frozen = self.domain.embedder.encode([texts[r] for r in need])
             if self.low_memory:
                 _release(self.domain.embedder)
-            out[need] = top[:, 0]
-        return out
+            top, _ = self.domain.search(frozen, 1)
+            cos[need] = top[:, 0]
+        if need:
+            p_off[need] = self._offtopic().probability([texts[r] for r in need], frozen)
+        return cos, p_off
+
+    def _offtopic(self) -> OffTopicCheck:
+        if self._off is None:
+            self._off = OffTopicCheck.load_or_fit(
+                [c.text for c in self.items], self.domain.vectors, self.domain.embedder, self._cache_dir,
+                self.random_state,
+            )  # fmt: skip
+        return self._off
 
     def classify_batch(self, texts: Sequence[str]) -> list[Interpretation]:
         """Interpret many commands at once (one embedding pass, one search)."""
@@ -253,7 +275,7 @@ class EmbeddedClassifier:
         probs = self.probabilities(texts, vec)
         scores, ids = self.index.search(vec, self.k)
         reasons = [check_text(t) for t in texts]
-        domain = self._domain_cosines(texts, scores[:, 0], reasons)
+        domain, p_off = self._domain_checks(texts, vec, scores[:, 0], reasons)
         per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
         out = []
         for row, text in enumerate(texts):
@@ -266,6 +288,8 @@ class EmbeddedClassifier:
                     f"outside the domain (best cosine to the RAG commands {domain[row]:.2f} < "
                     f"{self.domain_threshold:.2f})"
                 )
+            if not reason and p_off[row] > 0:
+                reason = self._offtopic().reason(float(p_off[row]))
             if reason:
                 out.append(
                     Interpretation.abstain(

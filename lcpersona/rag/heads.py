@@ -154,10 +154,14 @@ class CompiledHeads:
             tfidf_meta.append({"vocab": vocab, "analyzer": vec.analyzer, "ngram": list(vec.ngram_range)})
             arrays[f"idf{i}"] = np.asarray(vec.idf_, dtype=np.float64)
         for name, lr in (("t", heads._head_t), ("e", heads._head_e)):
-            if lr.coef_.shape[0] != len(heads.classes):
-                raise RagError("CompiledHeads needs a multinomial head with one row per class (3 or more classes).")
-            arrays[f"coef_{name}"] = np.asarray(lr.coef_, dtype=np.float64)
-            arrays[f"intercept_{name}"] = np.asarray(lr.intercept_, dtype=np.float64)
+            coef, intercept = np.asarray(lr.coef_, dtype=np.float64), np.asarray(lr.intercept_, dtype=np.float64)
+            if len(heads.classes) == 2 and coef.shape[0] == 1:
+                # binary: sigmoid(w.x + b) is the softmax of the scores (0, w.x + b)
+                coef, intercept = np.vstack([np.zeros_like(coef), coef]), np.r_[0.0, intercept]
+            if coef.shape[0] != len(heads.classes):
+                raise RagError("CompiledHeads needs one row of coefficients per class (or a binary head).")
+            arrays[f"coef_{name}"] = coef
+            arrays[f"intercept_{name}"] = intercept
         meta = {"format": cls.FORMAT, "classes": heads.classes, "embed_weight": heads.embed_weight, "tfidf": tfidf_meta,
                 "temperature": float(heads.temperature)}  # fmt: skip
         return cls(arrays, meta)

@@ -1,0 +1,133 @@
+"""Rule 6 of the abstention (:mod:`lcpersona.rag.abstain`): an in-car request that says nothing
+about the driving ("play some music", "open my window", "call Mum").
+
+Such requests sit close enough to the RAG commands (they name the car, the passengers, the
+trip) to pass the domain check of rule 5, and then the supervised heads give them a confident
+style. The check is a binary model of the same kind as the interpreter's (:class:`TwoHeads`: the
+mean of a logistic regression on the frozen MiniLM embedding and one on TF-IDF, classes weighted
+to balance), fitted on the RAG commands (driving) against ``data/rag/src/offtopic.txt`` (84
+in-car requests about music, climate, windows and lights, phone, questions and the car's
+settings). A command is refused when its probability of being such a request is above the
+``1 - OOD_QUANTILE`` (99.5 %) quantile of the RAG commands' own out-of-fold probabilities
+(5 folds, near-paraphrases kept together as in :mod:`lcpersona.rag.crossval`), so at most about
+0.5 % of driving commands like the RAG set's would be refused, the same budget as rule 5's.
+
+A command that holds a style's cue word (:func:`~lcpersona.rag.features.cue_features`: a word of
+speed, care or normality, negated or not) says something about the driving and is never refused
+by this rule ("Turn on the sporty driving.": a first version without this guard refused it, on
+the explicit evaluation set).
+
+The embedded classifier asks it only for the commands it asks the frozen MiniLM about anyway
+(those not close to the RAG set in the tuned space, :class:`~lcpersona.rag.classifier.EmbeddedClassifier`),
+so a command like the RAG set's costs nothing more. Probes written before the model (never
+trained on) measure it in ``tests/rag/test_offtopic.py``; docs/rag.md has the figures.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from lcpersona.rag.abstain import OOD_QUANTILE
+from lcpersona.rag.embedder import Embedder
+from lcpersona.rag.heads import CompiledHeads, TwoHeads, model_key
+
+__all__ = ["OFF_TOPIC", "OffTopicCheck", "load_offtopic", "names_the_driving"]
+
+#: The label of an in-car request that is not about the driving (the other class is "driving").
+OFF_TOPIC = "off-topic"
+_SETTINGS = {"c_embed": 4.0, "c_tfidf": 10.0, "embed_weight": 0.5, "folds": 5, "quantile": 1 - OOD_QUANTILE}
+
+
+def load_offtopic() -> list[str]:
+    """The shipped in-car requests that are not about the driving (``data/rag/src/offtopic.txt``)."""
+    text = (resources.files("lcpersona") / "data" / "rag" / "src" / "offtopic.txt").read_text(encoding="utf-8")
+    return [s for line in text.splitlines() if (s := line.strip()) and not s.startswith("#")]
+
+
+@dataclass(frozen=True, eq=False)
+class OffTopicCheck:
+    """P(an in-car request, not about the driving) of commands, and the threshold above which one
+    is refused (see the module docstring). Build it with :meth:`fit` or :meth:`load_or_fit`."""
+
+    heads: CompiledHeads
+    threshold: float
+
+    @classmethod
+    def fit(cls, driving: Sequence[str], driving_vectors: np.ndarray, embedder: Embedder,
+            random_state: int = 0) -> OffTopicCheck:  # fmt: skip
+        """Fit on the ``driving`` commands (with their vectors of ``embedder``) against the shipped
+        off-topic requests; the threshold from the out-of-fold probabilities of ``driving``."""
+        from lcpersona.rag.crossval import group_folds, paraphrase_groups
+
+        other = load_offtopic()
+        texts = list(driving) + other
+        vectors = np.vstack([np.asarray(driving_vectors, dtype=np.float32), embedder.encode(other)])
+        y = np.array(["driving"] * len(driving) + [OFF_TOPIC] * len(other))
+        fold = group_folds(paraphrase_groups(vectors), int(_SETTINGS["folds"]))
+        oof = np.zeros(len(texts))
+        for f in range(int(_SETTINGS["folds"])):
+            train, test = fold != f, fold == f
+            h = _heads(random_state).fit([texts[i] for i in np.flatnonzero(train)], vectors[train], y[train].tolist())
+            oof[test] = h.predict_proba([texts[i] for i in np.flatnonzero(test)], vectors[test])[
+                :, h.classes.index(OFF_TOPIC)
+            ]
+        threshold = float(np.quantile(oof[: len(driving)], float(_SETTINGS["quantile"])))
+        compiled = CompiledHeads.from_heads(_heads(random_state).fit(texts, vectors, y.tolist()))
+        compiled.meta["threshold"] = threshold
+        compiled.meta["oof_recall"] = float(np.mean(oof[len(driving) :] > threshold))
+        return cls(compiled, threshold)
+
+    @classmethod
+    def load_or_fit(cls, driving: Sequence[str], driving_vectors: np.ndarray, embedder: Embedder,
+                    cache_dir: str | Path | None = None, random_state: int = 0) -> OffTopicCheck:  # fmt: skip
+        """:meth:`fit`, cached in the cache folder (keyed by both text sets, the embedder, the code
+        and the settings)."""
+        from lcpersona.rag.index import cached, default_cache_dir, embedder_tag
+
+        other = load_offtopic()
+        labels = ["driving"] * len(driving) + [OFF_TOPIC] * len(other)
+        key = model_key(list(driving) + other, labels, embedder=embedder.id, random_state=random_state, **_SETTINGS)
+        folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+        heads: CompiledHeads = cached(
+            folder, f"offtopic_heads-{embedder_tag(embedder.id)}", ".npz", {**key, "format": CompiledHeads.FORMAT},
+            load=CompiledHeads.load, build=lambda: cls.fit(driving, driving_vectors, embedder, random_state).heads,
+            save=lambda value, path: value.save(path), what="off-topic heads",
+        )  # fmt: skip
+        return cls(heads, float(heads.meta["threshold"]))
+
+    @property
+    def recall(self) -> float:
+        """The share of the off-topic requests refused out of fold, at the threshold."""
+        return float(self.heads.meta.get("oof_recall", float("nan")))
+
+    def probability(self, texts: Sequence[str], vectors: np.ndarray) -> np.ndarray:
+        """P(off-topic) of each command (``vectors``: the embedder's, as fitted); 0 for a command
+        with a style's cue word (:func:`names_the_driving`)."""
+        p = self.heads.predict_proba(list(texts), vectors)[:, self.heads.classes.index(OFF_TOPIC)]
+        return np.where(names_the_driving(texts), 0.0, p)
+
+    def reason(self, p: float) -> str:
+        """The abstention reason for probability ``p`` ("" when the command is about the driving)."""
+        if p <= self.threshold:
+            return ""
+        return (f"not about the driving (reads as an in-car request such as music, climate or a call: "
+                f"P = {p:.2f} > {self.threshold:.2f})")  # fmt: skip
+
+
+def names_the_driving(texts: Sequence[str]) -> np.ndarray:
+    """Whether each command holds a cue word of a style (fast, slow or normal; negated, or in a
+    complaint such as "too slow")."""
+    from lcpersona.rag.features import cue_features
+
+    return np.asarray(cue_features(list(texts)).sum(axis=1) > 0)
+
+
+def _heads(random_state: int) -> TwoHeads:
+    return TwoHeads(c_embed=float(_SETTINGS["c_embed"]), c_tfidf=float(_SETTINGS["c_tfidf"]),
+                    embed_weight=float(_SETTINGS["embed_weight"]), random_state=random_state,
+                    class_weight="balanced")  # fmt: skip
