@@ -4,8 +4,9 @@ said, kept in SQLite under the cache folder (``$LCPERSONA_CACHE/profiles.sqlite`
 How a turn moves the profile (:func:`apply_turn`; steps: small 0.1, normal 0.2, large 0.4):
 
 - ``request``: sets the style and the interpreted intensity: the wording's X on the dial
-  (:func:`lcpersona.rag.levels.intensity_score`: "a tiny bit faster" 0.1, "a bit" 0.2, none 0.5,
+  (:func:`lcpersona.rag.levels.intensity_score`: "a tiny bit" 0.1, "a bit" 0.2, none 0.5,
   "much" 0.8, "extremely" 0.9, "as fast as possible" 1.0), else its level's (L1 0.2, L2 0.5, L3 0.8);
+  a request the interpreter refuses as uncertain changes nothing;
 - ``more`` / ``less``: intensity up / down within the style; below 0 an aggressive or
   conservative passenger moves to normal at 0.5, normal stays at 0; 1 is the top;
 - ``livelier`` / ``calmer``: along the ladder of dynamism, conservative 1 -> 0, normal,

@@ -27,10 +27,11 @@ slightly", "marginally", "a tad") 0.1, a small one 0.2, no degree word 0.5, a la
 extreme or doubled one ("extremely", "massively", "much much") 0.9, a superlative 1.0
 (:func:`intensity_score`). The level is the tercile of X (:func:`level_of`: L1 below 1/3, L3
 above 2/3), so the three levels are exactly those of the rule above, and a passenger's profile
-keeps the finer X (a request for "a tiny bit faster" starts at 0.1, not at L1's 0.2). A command
-that names only a situation has no degree word and sits at 0.5: in the RAG set such situations
-are labelled L2 and L3 alike ("I'm late for my flight" L3, "I'm running late" L2), and neither a
-learned level head nor a rule for acute situations predicted them better than L2 (docs/rag.md).
+keeps the finer X (a request "Drive extremely carefully." starts at 0.9, not at L3's 0.8). A
+command that names only a situation has no degree word and sits at 0.5: in the RAG set such
+situations are labelled L2 and L3 alike ("I'm late for my flight." L3, "I'm running late for
+work." L2), and neither a learned level head nor a rule for acute situations predicted them
+better than L2 (docs/rag.md).
 """
 
 from __future__ import annotations
