@@ -15,8 +15,9 @@ confidence 0) when the text
 6. is an in-car request that says nothing about the driving ("play some music", "call Mum"):
    :mod:`lcpersona.rag.offtopic` (``"not about the driving"``).
 
-Rules 1-4 are checked before any model runs (an LLM backend is not asked either); rules 5 and 6
-need the embedding. Only English is supported: no multilingual sentence model installs here offline.
+Rules 1-4 are checked before any model runs; rules 5 and 6 need the frozen MiniLM embedding
+(:class:`lcpersona.rag.offtopic.DomainChecks`). An LLM backend is asked about none of these.
+Only English is supported: no multilingual sentence model installs here offline.
 """
 
 from __future__ import annotations

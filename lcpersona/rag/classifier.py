@@ -21,14 +21,14 @@ import numpy as np
 from lcpersona.errors import RagError
 from lcpersona.intensity import LEVEL_INTENSITY
 from lcpersona.params import Level, Style
-from lcpersona.rag.abstain import SAFE_LEVEL, SAFE_STYLE, check_text, domain_threshold
+from lcpersona.rag.abstain import SAFE_LEVEL, SAFE_STYLE, check_text
 from lcpersona.rag.dataset import Command, load_rag_dataset
 from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.features import cue_features
 from lcpersona.rag.heads import TwoHeads, cached_heads, model_key
 from lcpersona.rag.index import Hit, RagIndex
 from lcpersona.rag.levels import intensity_cue, intensity_score, level_of
-from lcpersona.rag.offtopic import OffTopicCheck
+from lcpersona.rag.offtopic import DomainChecks
 
 __all__ = [
     "STYLE_DESCRIPTIONS",
@@ -175,7 +175,9 @@ class EmbeddedClassifier:
         #: the domain check's space: the frozen MiniLM (a tuned embedding keeps the styles apart, not
         #: what is off the topic); loaded only for commands the tuned model is not sure of (below)
         self.domain = plain_index(self.items, cache_dir) if self.tuned else self.index
-        self.domain_threshold = domain_threshold(self.domain.vectors)
+        #: rules 5 and 6 of the abstention, in the frozen space
+        self.checks = DomainChecks(self.domain, cache_dir, random_state)
+        self.domain_threshold = self.checks.threshold
         from lcpersona.rag.crossval import UNCALIBRATED, shipped_calibration
 
         # the tuned classifier's calibration, measured with a fine-tune per fold (benchmarks/rag_cv.py)
@@ -183,8 +185,6 @@ class EmbeddedClassifier:
         #: a tuned cosine to the RAG set at or above this is in the domain without the frozen check
         #: (the median held-out cosine of the grouped CV, shipped with the calibration); 1.01: always check
         self.domain_sure = self._calibration["domain_sure"]
-        self._cache_dir = cache_dir
-        self._off: OffTopicCheck | None = None  # rule 6, fitted or loaded on first use
         self._fit(cache_dir)
 
     def _fit(self, cache_dir: str | None) -> None:
@@ -230,40 +230,26 @@ class EmbeddedClassifier:
     def retrieve(self, text: str, k: int | None = None) -> list[Hit]:
         return self.index.retrieve(self.embedder.encode([text])[0], k or self.k)
 
-    def _domain_checks(
-        self, texts: Sequence[str], vec: np.ndarray, best: np.ndarray, reasons: list[str]
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Each command's best cosine to the RAG set in the domain check's space (the tuned ``best``
-        where it is at least ``domain_sure``, else the frozen MiniLM's, encoded for those only) and
-        its probability of being an in-car request about something else (rule 6, asked for the same
-        commands; 0 for the others)."""
-        p_off = np.zeros(len(texts))
+    def _domain_reasons(self, texts: Sequence[str], vec: np.ndarray, best: np.ndarray, reasons: list[str]) -> list[str]:
+        """Rules 5 and 6 (:class:`DomainChecks`) for each command the input rules let through, in
+        the frozen MiniLM's space: with the tuned embedding only for the commands whose tuned
+        cosine to the RAG set is below ``domain_sure`` (encoded by the frozen model for those only)."""
+        out = [""] * len(texts)
         if self.domain is self.index:
             need = [r for r in range(len(texts)) if not reasons[r]]
-            cos, frozen = np.asarray(best, dtype=float), vec[need]
+            frozen, top = vec[need], np.asarray(best)[need]
         else:
-            cos = np.full(len(texts), np.inf)
             need = [r for r in range(len(texts)) if not reasons[r] and best[r] < self.domain_sure]
             if not need:
-                return cos, p_off
+                return out
             if self.low_memory:
                 _release(self.embedder)
-            frozen = self.domain.embedder.encode([texts[r] for r in need])
+            frozen, top = self.domain.embedder.encode([texts[r] for r in need]), None
             if self.low_memory:
                 _release(self.domain.embedder)
-            top, _ = self.domain.search(frozen, 1)
-            cos[need] = top[:, 0]
-        if need:
-            p_off[need] = self._offtopic().probability([texts[r] for r in need], frozen)
-        return cos, p_off
-
-    def _offtopic(self) -> OffTopicCheck:
-        if self._off is None:
-            self._off = OffTopicCheck.load_or_fit(
-                [c.text for c in self.items], self.domain.vectors, self.domain.embedder, self._cache_dir,
-                self.random_state,
-            )  # fmt: skip
-        return self._off
+        for r, why in zip(need, self.checks.reasons([texts[r] for r in need], frozen, top), strict=True):
+            out[r] = why
+        return out
 
     def classify_batch(self, texts: Sequence[str]) -> list[Interpretation]:
         """Interpret many commands at once (one embedding pass, one search)."""
@@ -275,21 +261,14 @@ class EmbeddedClassifier:
         probs = self.probabilities(texts, vec)
         scores, ids = self.index.search(vec, self.k)
         reasons = [check_text(t) for t in texts]
-        domain, p_off = self._domain_checks(texts, vec, scores[:, 0], reasons)
+        domain = self._domain_reasons(texts, vec, scores[:, 0], reasons)
         per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
         out = []
         for row, text in enumerate(texts):
             p = probs[row]
             style = self.classes[int(np.argmax(p))]
             hits = [(self.items[int(i)], float(s)) for s, i in zip(scores[row], ids[row], strict=True) if i >= 0]
-            reason = reasons[row]
-            if not reason and domain[row] < self.domain_threshold:
-                reason = (
-                    f"outside the domain (best cosine to the RAG commands {domain[row]:.2f} < "
-                    f"{self.domain_threshold:.2f})"
-                )
-            if not reason and p_off[row] > 0:
-                reason = self._offtopic().reason(float(p_off[row]))
+            reason = reasons[row] or domain[row]
             if reason:
                 out.append(
                     Interpretation.abstain(
@@ -401,21 +380,20 @@ class RetrievalVoteClassifier:
     def __init__(self, index: RagIndex | None = None, *, k: int = 3) -> None:
         self.index = index or plain_index()
         self.k = k
-        self.domain_threshold = domain_threshold(self.index.vectors)
+        self.checks = DomainChecks(self.index)
 
     def classify_batch(self, texts: Sequence[str]) -> list[Interpretation]:
         t0 = time.perf_counter()
         vec = self.index.embedder.encode(texts)
         scores, ids = self.index.search(vec, self.k)
+        domain = self.checks.reasons(texts, vec, scores[:, 0])
         per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
         out = []
         for row, text in enumerate(texts):
             hits = [(self.index.items[int(i)], float(sc)) for sc, i in zip(scores[row], ids[row], strict=True)
                     if i >= 0]  # fmt: skip
             retrieved = tuple((h[0].text, h[0].style, h[0].level, h[1]) for h in hits)
-            reason = check_text(text)
-            if not reason and (not hits or hits[0][1] < self.domain_threshold):
-                reason = "outside the domain (no RAG command is close)"
+            reason = check_text(text) or domain[row]
             if reason:
                 out.append(Interpretation.abstain(text, reason, backend=self.backend_id, latency_ms=per,
                                                   retrieved=retrieved))  # fmt: skip

@@ -13,6 +13,7 @@ from lcpersona.rag.abstain import check_text
 from lcpersona.rag.backends import ChatBackend
 from lcpersona.rag.classifier import EmbeddedClassifier, Interpretation
 from lcpersona.rag.index import RagIndex
+from lcpersona.rag.offtopic import DomainChecks
 from lcpersona.rag.prompts import ANSWER_SCHEMA, build_messages, parse_answer, repair_messages
 
 __all__ = ["MODES", "LLMClassifier"]
@@ -55,6 +56,8 @@ class LLMClassifier:
             )
         self.backend = backend
         self.index = index
+        #: rules 5 and 6 of the abstention on the index's (frozen) vectors, before the LLM is asked
+        self.checks = DomainChecks(index) if index is not None else None
         self.mode = mode
         self.k = k
         self.fallback = fallback
@@ -66,11 +69,15 @@ class LLMClassifier:
             raise RagError('The command is empty; give a sentence such as "I\'m late for my flight".')
         t0 = time.perf_counter()
         reason = check_text(text)
+        vec = None
+        if not reason and self.index is not None and self.checks is not None:
+            vec = self.index.embedder.encode([text])
+            reason = self.checks.reasons([text], vec)[0]
         if reason:  # nothing to ask the LLM
             return Interpretation.abstain(text, reason, backend=f"{self.backend.id} ({self.mode})")
         hits = []
-        if self.mode == "rag" and self.index is not None:
-            hits = self.index.retrieve(self.index.embedder.encode([text])[0], self.k)
+        if self.mode == "rag" and self.index is not None and vec is not None:
+            hits = self.index.retrieve(vec[0], self.k)
         messages = build_messages(text, hits if self.mode == "rag" else None)
         schema = ANSWER_SCHEMA if self.use_schema else None
         try:

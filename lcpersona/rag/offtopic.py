@@ -17,7 +17,8 @@ speed, care or normality, negated or not) says something about the driving and i
 by this rule ("Turn on the sporty driving.": a first version without this guard refused it, on
 the explicit evaluation set).
 
-The embedded classifier asks it only for the commands it asks the frozen MiniLM about anyway
+The retrieval baseline and the LLM interpreter check every command (they have its frozen vector
+for the retrieval). The embedded classifier asks it only for the commands it asks the frozen MiniLM about anyway
 (those not close to the RAG set in the tuned space, :class:`~lcpersona.rag.classifier.EmbeddedClassifier`),
 so a command like the RAG set's costs nothing more. Probes written before the model (never
 trained on) measure it in ``tests/rag/test_offtopic.py``; docs/rag.md has the figures.
@@ -25,6 +26,7 @@ trained on) measure it in ``tests/rag/test_offtopic.py``; docs/rag.md has the fi
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -35,8 +37,9 @@ import numpy as np
 from lcpersona.rag.abstain import OOD_QUANTILE
 from lcpersona.rag.embedder import Embedder
 from lcpersona.rag.heads import CompiledHeads, TwoHeads, model_key
+from lcpersona.rag.index import RagIndex
 
-__all__ = ["OFF_TOPIC", "OffTopicCheck", "load_offtopic", "names_the_driving"]
+__all__ = ["OFF_TOPIC", "DomainChecks", "OffTopicCheck", "load_offtopic", "names_the_driving"]
 
 #: The label of an in-car request that is not about the driving (the other class is "driving").
 OFF_TOPIC = "off-topic"
@@ -131,3 +134,48 @@ def _heads(random_state: int) -> TwoHeads:
     return TwoHeads(c_embed=float(_SETTINGS["c_embed"]), c_tfidf=float(_SETTINGS["c_tfidf"]),
                     embed_weight=float(_SETTINGS["embed_weight"]), random_state=random_state,
                     class_weight="balanced")  # fmt: skip
+
+
+class DomainChecks:
+    """Rules 5 and 6 of the abstention in one index's embedding space (the frozen MiniLM's for
+    every interpreter that uses them): a command unlike every RAG command (best cosine below the
+    RAG set's own 0.5 % quantile, :func:`~lcpersona.rag.abstain.domain_threshold`), or an in-car
+    request about something else (:class:`OffTopicCheck`, fitted or loaded on first use)."""
+
+    def __init__(self, index: RagIndex, cache_dir: str | Path | None = None, random_state: int = 0) -> None:
+        from lcpersona.rag.abstain import domain_threshold
+
+        self.index = index
+        self.threshold = domain_threshold(index.vectors)
+        self._cache_dir = cache_dir
+        self._random_state = random_state
+        self._off: OffTopicCheck | None = None
+        self._lock = threading.Lock()  # an LLM batch asks from several threads
+
+    @property
+    def offtopic(self) -> OffTopicCheck:
+        with self._lock:
+            if self._off is None:
+                self._off = OffTopicCheck.load_or_fit(
+                    [c.text for c in self.index.items], self.index.vectors, self.index.embedder, self._cache_dir,
+                    self._random_state,
+                )  # fmt: skip
+            return self._off
+
+    def reasons(self, texts: Sequence[str], vectors: np.ndarray, best: np.ndarray | None = None) -> list[str]:
+        """The abstention reason of each command ("" where rules 5 and 6 let it through);
+        ``vectors`` are the commands' in the index's space, ``best`` their best cosines to it
+        (searched when not given)."""
+        if not len(texts):
+            return []
+        if best is None:
+            top, _ = self.index.search(np.asarray(vectors, dtype=np.float32), 1)
+            best = top[:, 0]
+        p_off = self.offtopic.probability(texts, vectors)
+        out = []
+        for cos, p in zip(np.asarray(best, dtype=float), p_off, strict=True):
+            if cos < self.threshold:
+                out.append(f"outside the domain (best cosine to the RAG commands {cos:.2f} < {self.threshold:.2f})")
+            else:
+                out.append(self.offtopic.reason(float(p)))
+        return out

@@ -14,6 +14,7 @@ from lcpersona.rag.abstain import check_text
 from lcpersona.rag.classifier import EmbeddedClassifier
 from lcpersona.rag.dataset import EVAL_SETS, HOLDOUT, load_eval_set, load_rag_dataset
 from lcpersona.rag.feedback import FEEDBACK_SETS, load_feedback_set
+from lcpersona.rag.index import RagIndex
 
 
 @pytest.mark.parametrize(
@@ -84,7 +85,7 @@ def test_classify_json_says_uncertain(text: str, index_dir: Path) -> None:
     assert "uncertain: " in text_out and "(the safe default: normal L2)" in text_out
 
 
-def test_an_llm_backend_is_not_asked_about_unreadable_text(embedded: EmbeddedClassifier) -> None:
+def test_an_llm_backend_is_not_asked_about_unreadable_text(embedded: EmbeddedClassifier, plain: RagIndex) -> None:
     import httpx
 
     from lcpersona.rag.backends import OpenAIBackend
@@ -102,3 +103,9 @@ def test_an_llm_backend_is_not_asked_about_unreadable_text(embedded: EmbeddedCla
     res = clf.classify("Ich bin spät dran, fahr bitte schneller.")
     assert res.uncertain and "German" in res.reason and res.style == "normal" and calls == []
     assert not clf.classify("I'm late for my flight").uncertain and len(calls) == 1
+    # rules 5 and 6 run on the frozen vectors the prompt's retrieval computes: the LLM is not asked either
+    rag = LLMClassifier(b, index=plain)
+    off = [rag.classify(t) for t in ("The capital of France is Paris.", "Play some jazz for me.")]
+    assert [r.reason.split(" (")[0] for r in off] == ["outside the domain", "not about the driving"]
+    assert all(r.uncertain and r.style == "normal" for r in off) and len(calls) == 1
+    assert rag.classify("My baby is asleep in the back.").style == "aggressive" and len(calls) == 2

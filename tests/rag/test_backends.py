@@ -97,8 +97,12 @@ def test_non_json_answer_gets_one_repair_then_a_clear_error(embedded: EmbeddedCl
     res = LLMClassifier(b, index=embedded.index, fallback=embedded).classify("I'm late for my flight")
     assert res.backend == "embedded (supervised)" and res.fallback_from == b.id and "unusable answer" in res.error
     assert res.style == "aggressive"
-    # the fallback's whole answer comes back: an off-domain command stays an abstention with its reason
-    off = LLMClassifier(b, index=embedded.index, fallback=embedded).classify("The capital of France is Paris.")
+    # the fallback's whole answer comes back: its finer intensity, and an abstention stays one (zero-shot,
+    # without an index, the LLM path has no domain checks of its own, so the fallback's refuse)
+    zs = LLMClassifier(b, mode="zero-shot", fallback=embedded)
+    fine = zs.classify("Drive extremely carefully.")
+    assert fine.fallback_from == b.id and (fine.style, fine.level, fine.intensity) == ("conservative", "L3", 0.9)
+    off = zs.classify("The capital of France is Paris.")
     assert off.fallback_from == b.id and off.uncertain and off.reason.startswith("outside the domain")
     assert (off.style, off.level, off.intensity, off.confidence) == ("normal", "L2", 0.5, 0.0)
 

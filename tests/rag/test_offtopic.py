@@ -73,7 +73,7 @@ def test_a_style_cue_word_keeps_a_command_about_the_driving(
 
 
 def test_the_threshold_is_the_rag_sets_own_995_quantile(embedded: EmbeddedClassifier) -> None:
-    off = embedded._offtopic()
+    off = embedded.checks.offtopic
     assert off.threshold == pytest.approx(0.612, abs=0.01) and off.recall == pytest.approx(0.583, abs=0.03)
     # refitted from scratch it is the same model (deterministic), and at most ~0.5 % of the RAG set
     # (out of fold) lies above its threshold
