@@ -98,7 +98,7 @@ def apply_request(style: str, level: str, intensity: float | None = None) -> tup
     its level's."""
     if intensity is None:
         return Style.parse(style), LEVEL_INTENSITY[Level.parse(level or "L2")]
-    return Style.parse(style), min(max(float(intensity), 0.0), 1.0)
+    return Style.parse(style), _clip(float(intensity))
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.features import cue_features
 from lcpersona.rag.heads import TwoHeads, cached_heads, model_key
 from lcpersona.rag.index import Hit, RagIndex
-from lcpersona.rag.levels import intensity_cue, intensity_score, level_of
+from lcpersona.rag.levels import X_NEUTRAL, intensity_cue, intensity_score, level_of
 from lcpersona.rag.offtopic import DomainChecks
 
 __all__ = [
@@ -177,7 +177,6 @@ class EmbeddedClassifier:
         self.domain = plain_index(self.items, cache_dir) if self.tuned else self.index
         #: rules 5 and 6 of the abstention, in the frozen space
         self.checks = DomainChecks(self.domain, cache_dir, random_state)
-        self.domain_threshold = self.checks.threshold
         from lcpersona.rag.crossval import UNCALIBRATED, shipped_calibration
 
         # the tuned classifier's calibration, measured with a fine-tune per fold (benchmarks/rag_cv.py)
@@ -307,7 +306,7 @@ class EmbeddedClassifier:
 def _wording_intensity(text: str) -> float:
     """X on the intensity dial from the command's degree words; the neutral 0.5 without any."""
     x = intensity_score(text)
-    return LEVEL_INTENSITY[Level.L2] if x is None else x
+    return X_NEUTRAL if x is None else x
 
 
 def _release(embedder: Embedder) -> None:

@@ -70,14 +70,14 @@ class LLMClassifier:
         t0 = time.perf_counter()
         reason = check_text(text)
         vec = None
-        if not reason and self.index is not None and self.checks is not None:
-            vec = self.index.embedder.encode([text])
+        if not reason and self.checks is not None:
+            vec = self.checks.index.embedder.encode([text])
             reason = self.checks.reasons([text], vec)[0]
         if reason:  # nothing to ask the LLM
             return Interpretation.abstain(text, reason, backend=f"{self.backend.id} ({self.mode})")
         hits = []
-        if self.mode == "rag" and self.index is not None and vec is not None:
-            hits = self.index.retrieve(vec[0], self.k)
+        if self.mode == "rag" and self.checks is not None and vec is not None:
+            hits = self.checks.index.retrieve(vec[0], self.k)
         messages = build_messages(text, hits if self.mode == "rag" else None)
         schema = ANSWER_SCHEMA if self.use_schema else None
         try:

@@ -18,9 +18,10 @@ by this rule ("Turn on the sporty driving.": a first version without this guard 
 the explicit evaluation set).
 
 The retrieval baseline and the LLM interpreter check every command (they have its frozen vector
-for the retrieval). The embedded classifier asks it only for the commands it asks the frozen MiniLM about anyway
-(those not close to the RAG set in the tuned space, :class:`~lcpersona.rag.classifier.EmbeddedClassifier`),
-so a command like the RAG set's costs nothing more. Probes written before the model (never
+for the retrieval). The embedded classifier asks it only for the commands it asks the frozen
+MiniLM about anyway (those not close to the RAG set in the tuned space,
+:class:`~lcpersona.rag.classifier.EmbeddedClassifier`), so a command like the RAG set's costs
+nothing more. Probes written before the model (never
 trained on) measure it in ``tests/rag/test_offtopic.py``; docs/rag.md has the figures.
 """
 
@@ -171,11 +172,15 @@ class DomainChecks:
         if best is None:
             top, _ = self.index.search(np.asarray(vectors, dtype=np.float32), 1)
             best = top[:, 0]
-        p_off = self.offtopic.probability(texts, vectors)
-        out = []
-        for cos, p in zip(np.asarray(best, dtype=float), p_off, strict=True):
-            if cos < self.threshold:
-                out.append(f"outside the domain (best cosine to the RAG commands {cos:.2f} < {self.threshold:.2f})")
-            else:
-                out.append(self.offtopic.reason(float(p)))
+        best = np.asarray(best, dtype=float)
+        out = [
+            f"outside the domain (best cosine to the RAG commands {cos:.2f} < {self.threshold:.2f})"
+            if cos < self.threshold else ""
+            for cos in best
+        ]  # fmt: skip
+        inside = [int(i) for i in np.flatnonzero(best >= self.threshold)]  # only these are asked about rule 6
+        if len(inside):
+            p_off = self.offtopic.probability([texts[i] for i in inside], np.asarray(vectors)[inside])
+            for i, p in zip(inside, p_off, strict=True):
+                out[i] = self.offtopic.reason(float(p))
         return out

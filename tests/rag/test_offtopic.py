@@ -15,7 +15,8 @@ from lcpersona.cli import app
 from lcpersona.rag.classifier import EmbeddedClassifier
 from lcpersona.rag.dataset import EVAL_SETS, HOLDOUT, load_eval_set, load_rag_dataset
 from lcpersona.rag.heads import CompiledHeads, TwoHeads
-from lcpersona.rag.offtopic import OffTopicCheck, load_offtopic, names_the_driving
+from lcpersona.rag.index import RagIndex
+from lcpersona.rag.offtopic import DomainChecks, OffTopicCheck, load_offtopic, names_the_driving
 
 PROBES = [
     "Could you put on some jazz?", "Skip this song, I hate it.", "Make it a bit warmer in here.",
@@ -75,11 +76,20 @@ def test_a_style_cue_word_keeps_a_command_about_the_driving(
 def test_the_threshold_is_the_rag_sets_own_995_quantile(embedded: EmbeddedClassifier) -> None:
     off = embedded.checks.offtopic
     assert off.threshold == pytest.approx(0.612, abs=0.01) and off.recall == pytest.approx(0.583, abs=0.03)
-    # refitted from scratch it is the same model (deterministic), and at most ~0.5 % of the RAG set
-    # (out of fold) lies above its threshold
+    # refitted from scratch (not from the cache) it gives the same threshold: the fit is deterministic
     items = load_rag_dataset()
     again = OffTopicCheck.fit([c.text for c in items], embedded.domain.vectors, embedded.domain.embedder)
     assert again.threshold == pytest.approx(off.threshold, abs=1e-9)
+
+
+def test_rule_6_is_asked_only_about_commands_inside_the_domain(plain: RagIndex) -> None:
+    checks = DomainChecks(plain)
+    text = "The capital of France is Paris."
+    assert checks.reasons([text], plain.embedder.encode([text]))[0].startswith("outside the domain")
+    assert checks._off is None  # the off-topic model was not even loaded
+    text = "Play some jazz for me."
+    assert checks.reasons([text], plain.embedder.encode([text]))[0].startswith("not about the driving")
+    assert checks._off is not None
 
 
 def test_binary_compiled_heads_equal_the_fitted_ones() -> None:
