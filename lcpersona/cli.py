@@ -631,6 +631,7 @@ def evaluate(
     cfg = DriveConfig(
         net=Path(net) if net else None, start_edge=start_edge, end_edge=end_edge,
         demand=TrafficDemand(density=density), model=VehicleModel.parse(vehicle),
+        log_dir=Path(out) / "sumo-logs" if out else None,
     )  # fmt: skip
     if out:
         prepare_output_dir(out, what="evaluation output folder")

@@ -53,6 +53,7 @@ PATH_EVERY = 1.0  # [s] spacing of the ego path kept for the route map
 #: The ego starts at the first free place past this station [m]: the inflow enters at the route's
 #: start at its desired speed, and needs room to settle behind a slower ego.
 START_STATION = 300.0
+STANDSTILL_SPEED = 0.5  # [m/s] below this the ego stands (``longest_standstill``)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -67,6 +68,7 @@ class DriveConfig:
             dynamic single track is selectable; docs/evaluation.md says where it still loses control).
         start_speed: the ego's speed when it starts [m/s].
         max_duration: a drive that has not reached the end after this long stops there [s].
+        log_dir: SUMO's messages and warnings of every drive go to a file here (None: discarded).
     """
 
     net: Path | None = None
@@ -76,6 +78,7 @@ class DriveConfig:
     model: VehicleModel = VehicleModel.KINEMATIC
     start_speed: float = 30.0
     max_duration: float = 1800.0
+    log_dir: Path | None = None
 
     def __post_init__(self) -> None:
         ranges = (("start_speed", 0.0, 60.0), ("max_duration", 10.0, 36000.0))
@@ -101,6 +104,19 @@ class DriveResult:
     path: np.ndarray
 
 
+def _longest_run(t: np.ndarray, flag: np.ndarray) -> float:
+    """The longest stretch of time [s] over which ``flag`` holds at every sample."""
+    best, since = 0.0, None
+    for ti, f in zip(t, flag, strict=True):
+        if f and since is None:
+            since = ti
+        elif not f and since is not None:
+            best, since = max(best, float(ti - since)), None
+    if since is not None:
+        best = max(best, float(t[-1] - since))
+    return best
+
+
 def _window_min(t: np.ndarray, q: np.ndarray, t0: float, t1: float) -> float:
     sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
     vals = q[sel]
@@ -109,19 +125,26 @@ def _window_min(t: np.ndarray, q: np.ndarray, t0: float, t1: float) -> float:
 
 
 def drive(
-    params: StyleParams, seed: int, config: DriveConfig | None = None, *, route: Route | None = None
+    params: StyleParams,
+    seed: int,
+    config: DriveConfig | None = None,
+    *,
+    route: Route | None = None,
+    log_name: str | None = None,
 ) -> DriveResult:
-    """Drive ``params`` once from the route's start to its end in traffic seeded by ``seed``."""
+    """Drive ``params`` once from the route's start to its end in traffic seeded by ``seed``; with
+    ``config.log_dir``, SUMO's log goes to ``log_name`` (default ``seed<seed>.log``) there."""
     cfg = config or DriveConfig()
     route = route or cfg.route()
     sim_cfg = SimConfig(model=cfg.model, stop_when_done=False)
     veh = sim_cfg.vehicle_params
-    with SumoTraffic(route, veh, demand=cfg.demand, seed=seed) as traffic:
+    sumo_log = cfg.log_dir / (log_name or f"seed{seed}.log") if cfg.log_dir is not None else None
+    with SumoTraffic(route, veh, demand=cfg.demand, seed=seed, log_path=sumo_log) as traffic:
         s0 = traffic.start(speed=cfg.start_speed, min_start=START_STATION)
         scenario = Scenario(
             name=f"{route.net_path.name}:{route.edges[0]}->{route.edges[-1]}", road=route.road,
             speed_limit=route.speed_limit, duration=cfg.max_duration,
-            ego=EgoSpec(lane=0, s=s0, speed=cfg.start_speed, cruise=route.speed_limit), traffic=(),
+            ego=EgoSpec(lane=0, s=s0, speed=traffic.start_speed, cruise=route.speed_limit), traffic=(),
             source=str(route.net_path),
         )  # fmt: skip
         if isinstance(route.road.reference, PolylineLine):
@@ -173,6 +196,7 @@ def drive(
         "distance": distance,
         "mean_speed": distance / travel if travel > 0 else math.nan,
         "reached_end": reached,
+        "longest_standstill": _longest_run(t, tr["v"].to_numpy() < STANDSTILL_SPEED),
         "min_ttc": float(np.min(log["ttc"])) if t_log.size else math.inf,
         "min_thw": float(np.min(log["thw"])) if t_log.size else math.inf,
         "max_follower_decel": max(0.0, -float(follower.min())) if t_log.size else 0.0,
@@ -181,6 +205,7 @@ def drive(
         "plan_cycles": result.plan_cycles,
         "aborts": result.aborts,
         "max_vehicles_seen": traffic.max_vehicles,
+        **traffic.counts.as_dict(),
         "start_s": s0,
         "wall_time": result.wall_time,
     }

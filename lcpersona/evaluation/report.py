@@ -162,10 +162,29 @@ def summary(ev: Evaluation, table: pd.DataFrame | None = None) -> dict[str, Any]
             "length_m": round(ev.route.length, 1),
         },
         "density": ev.config.demand.density,
+        "traffic": traffic_summary(runs),
         "vehicle": ev.config.model.value,
         "agreement": agree,
         "wall_time_mean_s": num(runs["wall_time"].mean()) if len(runs) else None,
     }
+
+
+#: What traffic_summary reports: means over the drives, then sums.
+TRAFFIC_MEANS = ("density_at_start", "density_mean")
+TRAFFIC_SUMS = ("vehicles_dropped", "teleports", "emergency_brakings")
+
+
+def traffic_summary(runs: pd.DataFrame) -> dict[str, Any]:
+    """The traffic the drives had: the requested density, the realised one at the ego's start and
+    over the drive (means over the drives), and the dropped vehicles, teleports and emergency
+    brakings (sums); None for drives kept from before these were counted."""
+    out: dict[str, Any] = {"density_requested": float(runs["density_requested"].iloc[0])
+                           if len(runs) and "density_requested" in runs else None}  # fmt: skip
+    for k in TRAFFIC_MEANS:
+        out[k] = round(float(runs[k].mean()), 3) if len(runs) and k in runs else None
+    for k in TRAFFIC_SUMS:
+        out[k] = int(runs[k].sum()) if len(runs) and k in runs else None
+    return out
 
 
 def table_markdown(table: pd.DataFrame) -> str:

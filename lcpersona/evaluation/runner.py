@@ -33,7 +33,7 @@ Payload = tuple[str, str, dict[str, float], int, DriveConfig]
 def run_drive(payload: Payload) -> dict[str, Any]:
     """One drive in a worker: (style, level, params, seed, config) -> events, run, path."""
     style, level, values, seed, cfg = payload
-    res = drive(StyleParams(**values), seed, cfg)
+    res = drive(StyleParams(**values), seed, cfg, log_name=f"{style}_{level}_seed{seed}.log")
     keys = {"style": style, "level": level, "seed": seed}
     return {
         "events": [{**keys, **e} for e in res.events],

@@ -19,10 +19,15 @@ A ``warmup`` lets the filled road settle before the ego starts.
 
 from __future__ import annotations
 
+import bisect
 import contextlib
+import dataclasses
 import math
 import os
+import re
+import sys
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
@@ -39,15 +44,25 @@ from lcpersona.sim.traffic import MIN_DL, PERCEPTION_BEHIND, PERCEPTION_RADIUS, 
 from lcpersona.validation import check_closed_ranges
 from lcpersona.vehicle import VehicleParams
 
-__all__ = ["EGO_ID", "SumoTraffic", "TrafficDemand", "load_libsumo"]
+__all__ = ["EGO_ID", "SumoTraffic", "TrafficCounts", "TrafficDemand", "load_libsumo"]
 
 FloatArray = npt.NDArray[np.float64]
 EGO_ID = "ego"
+SHADOW_ID = "ego.shadow"  # the ego's shadow in the lane its body reaches into (see SumoTraffic._place_shadow)
+SHADOW_OVERLAP = 0.1  # [m] the ego's body reaches this far over a lane line before its shadow appears
 SUMO_STEP = 0.1  # [s] SUMO's step: the planning period
 LATERAL_REACH = 8.0  # [m] beyond the road edges a vehicle is on another road
 COLLISION_CHECK = 25.0  # [m] centre distance under which the footprints are checked
 TRUCK_SPEEDS_KMH = (80.0, 85.0, 90.0)
+CAR_LENGTH, TRUCK_LENGTH = 4.6, 16.5  # [m]
+CAR_MIN_GAP, TRUCK_MIN_GAP = 2.5, 3.0  # [m] SUMO's standstill gap
 MAX_DL = 3.0  # [m/s] cap of an estimated lateral speed (a jump is a lane reassignment, not motion)
+OFF_ROUTE_CLEARANCE = 0.3  # [m] a ramp vehicle's side is at least this far right of the road's edge
+START_MIN_CLEARANCE = 10.0  # [m] the least room ahead and behind the ego where it starts
+OFF_ROUTE_HEADING = math.radians(30.0)  # an off-route vehicle heading further from the road's is on a crossing road
+DENSITY_EVERY = 10  # SUMO steps between two density samples (1 s)
+DENSITY_TOLERANCE = 0.15  # the realised density may fall this far below the request at the ego's start
+FILL_MARGIN = 8.0  # [m] no fill vehicle this close to an edge's end (SUMO's lane lengths differ a little)
 DL_SMOOTHING = 0.5  # weight of the newest difference in the lateral-speed estimate
 
 
@@ -89,12 +104,14 @@ class TrafficDemand:
 
 def _vtypes(ego: VehicleParams, sd: float) -> str:
     car = (
-        '  <vType id="car" vClass="passenger" carFollowModel="IDM" length="4.6" width="1.8" minGap="2.5" '
+        f'  <vType id="car" vClass="passenger" carFollowModel="IDM" length="{CAR_LENGTH:g}" width="1.8" '
+        f'minGap="{CAR_MIN_GAP:g}" '
         f'accel="2.6" decel="4.5" emergencyDecel="9.0" tau="1.2" delta="4" speedFactor="normc(1.0,{sd:g},0.75,1.25)" '
         'lcKeepRight="1.0" lcSpeedGain="1.0"/>'
     )
     trucks = "\n".join(
-        f'  <vType id="truck{int(v)}" vClass="truck" carFollowModel="IDM" length="16.5" width="2.55" minGap="3.0" '
+        f'  <vType id="truck{int(v)}" vClass="truck" carFollowModel="IDM" length="{TRUCK_LENGTH:g}" width="2.55" '
+        f'minGap="{TRUCK_MIN_GAP:g}" '
         f'accel="1.1" decel="4.0" emergencyDecel="7.0" tau="1.5" maxSpeed="{v / 3.6:.3f}" speedFactor="1.0" '
         'speedDev="0" lcKeepRight="20" lcSpeedGain="0.2"/>'
         for v in TRUCK_SPEEDS_KMH
@@ -123,24 +140,39 @@ def _routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehiclePara
     for k, (leaves, off_edge) in enumerate(route.off_ramps):
         j = edges.index(leaves)
         lines.append(f'  <route id="off{k}" edges="{" ".join(edges[: j + 1])} {off_edge}"/>')
-    # fill: through lanes at `density`, evenly spaced with a random jitter, trucks in the right lane
+    # fill: every through lane at `density` over the whole route (one station line per lane, evenly
+    # spaced with a jitter, trucks in the right lane), written from the route's end backwards: SUMO
+    # inserts in file order and checks a new vehicle against the one ahead of it, so every vehicle
+    # finds its leader already there and is inserted at the speed that is safe behind it
     vehicles: list[str] = []
     if demand.density > 0:
-        spacing = 1000.0 / demand.density
+        spacing = 1000.0 / demand.density  # [m] front to front
         ends = [*route.edge_starts[1:], route.length]
-        for i in range(len(edges)):
-            length = ends[i] - route.edge_starts[i]
-            for k in range(n_through):
-                lane = route.n_lanes[i] - n_through + k
-                pos = rng.uniform(0.0, spacing)
-                while pos < length - 10.0:
-                    truck = k == 0 and rng.random() < demand.truck_share * n_through
-                    vid = f"fill.{len(vehicles)}"
-                    vehicles.append(
-                        f'  <vehicle id="{vid}" type="{"truck" if truck else "car"}" route="r{i}" depart="0" '
-                        f'departLane="{lane}" departPos="{pos:.2f}" departSpeed="desired"/>'
-                    )
-                    pos += spacing * rng.uniform(0.6, 1.4)
+        places: list[tuple[float, int, int, bool]] = []
+        for k in range(n_through):
+            p_truck = min(demand.truck_share * n_through, 1.0) if k == 0 else 0.0
+            gap = spacing - (CAR_LENGTH * (1.0 - p_truck) + TRUCK_LENGTH * p_truck)  # mean bumper gap
+            if gap < TRUCK_MIN_GAP + 1.0:
+                most = 1000.0 / (CAR_LENGTH * (1.0 - p_truck) + TRUCK_LENGTH * p_truck + TRUCK_MIN_GAP + 1.0)
+                raise TrafficError(
+                    f"a density of {demand.density:g} vehicles per km and lane does not fit: with "
+                    f"{demand.truck_share:g} trucks the right lane holds at most {most:.0f} (lower --density or the "
+                    "truck share)."
+                )
+            pos, truck = rng.uniform(0.0, spacing), bool(rng.random() < p_truck)
+            while pos < route.length - FILL_MARGIN:
+                i = max(bisect.bisect_right(route.edge_starts, pos) - 1, 0)
+                local = pos - route.edge_starts[i]
+                if FILL_MARGIN <= local <= ends[i] - route.edge_starts[i] - FILL_MARGIN:
+                    places.append((pos, i, route.n_lanes[i] - n_through + k, truck))
+                # the next vehicle's front: this one's gap (jittered) and the next one's length
+                truck = bool(rng.random() < p_truck)
+                pos += gap * rng.uniform(0.7, 1.3) + (TRUCK_LENGTH if truck else CAR_LENGTH)
+        for n, (pos, i, lane, truck) in enumerate(sorted(places, key=lambda p: -p[0])):
+            vehicles.append(
+                f'  <vehicle id="fill.{n}" type="{"truck" if truck else "car"}" route="r{i}" depart="0" '
+                f'departLane="{lane}" departPos="{pos - route.edge_starts[i]:.2f}" departSpeed="max"/>'
+            )
     lines += vehicles
     # inflows that keep the density: q = k v per lane
     mean_speed = route.speed_limit * (1.0 - demand.truck_share) + (85.0 / 3.6) * demand.truck_share
@@ -171,10 +203,52 @@ def _routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehiclePara
 
 
 @dataclass
+class TrafficCounts:
+    """What the traffic of one drive was: densities in vehicles per km and lane on the route's
+    through lanes (requested; when the ego started; the mean over the drive, sampled every second),
+    vehicles SUMO loaded but could not insert in time (dropped), teleports, and the emergency
+    brakings of background vehicles SUMO warned of after the ego started."""
+
+    density_requested: float = 0.0
+    density_at_start: float = 0.0
+    density_mean: float = 0.0
+    vehicles_dropped: int = 0
+    teleports: int = 0
+    emergency_brakings: int = 0
+
+    def as_dict(self) -> dict[str, float | int]:
+        return {k: (round(v, 3) if isinstance(v, float) else v) for k, v in dataclasses.asdict(self).items()}
+
+
+_EMERGENCY = re.compile(r"Vehicle '([^']*)' performs emergency braking .*?time=([0-9]+(?:\.[0-9]+)?)")
+
+
+@contextlib.contextmanager
+def _stderr_to_log() -> Iterator[None]:
+    """SUMO prints its warnings to the process's stderr as well as to ``--log``: while it runs,
+    file descriptor 2 points at /dev/null (the log keeps them)."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable stderr: nothing to hide
+        yield
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
+@dataclass
 class SafetyLog:
     """Per SUMO step: time [s] (from the ego's start), gap to the vehicle ahead [m] (bumper to
     bumper, inf: none), time to collision [s] (inf: not closing), time headway [s], and the
-    acceleration of the vehicle right behind the ego [m/s^2] (nan: none) and its id ("": none)."""
+    acceleration of the vehicle right behind the ego (footprints overlapping laterally, or in the lane
+    its body reaches into) [m/s^2] (nan: none) and its id ("": none)."""
 
     t: list[float] = field(default_factory=list)
     gap: list[float] = field(default_factory=list)
@@ -201,7 +275,7 @@ class SumoTraffic:
 
     def __init__(
         self, route: Route, ego: VehicleParams, *, demand: TrafficDemand | None = None, seed: int = 1,
-        ego_lane: int = 0,
+        ego_lane: int = 0, log_path: str | Path | None = None,
     ) -> None:  # fmt: skip
         self.route = route
         self.road = route.road
@@ -229,21 +303,38 @@ class SumoTraffic:
         self.front_offset = ego.front_offset  # rear axle -> front bumper [m]
         self.center_offset = ego.center_offset
         self.max_vehicles = 0
+        self.log_path = Path(log_path) if log_path is not None else None
+        self.counts = TrafficCounts(density_requested=self.demand.density)
+        self._pending: set[str] = set()
+        self._shadow_lane: int | None = None
+        self.start_speed = 0.0  # [m/s] the speed the ego started at (start() lowers it behind a slower car)
+        self._density_samples: list[float] = []
+        self._steps = 0
+        self._t0 = math.inf  # [s] SUMO's time when the ego started
+        self._through_lanes = [ln for ln, k in route.lane_index.items() if k >= 0 and not ln.startswith(":")]
+        self._through_set = frozenset(self._through_lanes)
 
     # ------------------------------------------------------------------ life cycle
     def start(self, *, speed: float, min_start: float = 50.0, clearance: float = 40.0) -> float:
         """Start SUMO, warm up, and insert the ego at ``speed`` [m/s] in lane ``ego_lane`` at the
-        first station past ``min_start`` with ``clearance`` metres free ahead and behind; return
+        first station past ``min_start`` with ``clearance`` metres free ahead and behind (in denser
+        traffic: see ``_free_station``, which may lower the speed to :attr:`start_speed`); return
         that station (rear axle) [m]."""
         tc = load_libsumo()
         if tc.simulation.isLoaded():
             raise TrafficError("a SUMO simulation is already running in this process (one per process).")
         self._tmp = tempfile.TemporaryDirectory(prefix="lcpersona-sumo-")
         routes = Path(self._tmp.name) / "demand.rou.xml"
-        routes.write_text(_routes_xml(self.route, self.demand, self.seed, self.ego), encoding="utf-8")
+        log = self.log_path or Path(self._tmp.name) / "sumo.log"
+        try:
+            log.parent.mkdir(parents=True, exist_ok=True)
+            routes.write_text(_routes_xml(self.route, self.demand, self.seed, self.ego), encoding="utf-8")
+        except BaseException:
+            self._cleanup()
+            raise
         cmd = [
             "sumo", "-n", str(self.route.net_path), "-r", str(routes), "--step-length", f"{SUMO_STEP:g}",
-            "--seed", str(self.seed), "--no-step-log", "true", "--no-warnings", "true",
+            "--seed", str(self.seed), "--no-step-log", "true", "--log", str(log),
             "--lanechange.duration", "3.0", "--collision.action", "warn", "--collision.check-junctions", "true",
             "--time-to-teleport", "-1", "--default.carfollowmodel", "IDM", "--duration-log.disable", "true",
             # a vehicle SUMO cannot insert within a second is dropped: a late fill vehicle would
@@ -251,30 +342,37 @@ class SumoTraffic:
             "--max-depart-delay", "1",
         ]  # fmt: skip
         try:
-            tc.start(cmd)
+            with _stderr_to_log():
+                tc.start(cmd)
         except Exception as exc:  # libsumo raises TraCIException / FatalTraCIError
             self._cleanup()
             raise TrafficError(f"SUMO could not start on {self.route.net_path}: {_first_line(exc)}") from None
         self._tc = tc
         try:
             steps = round(self.demand.warmup / SUMO_STEP)
-            for _ in range(steps):
-                tc.simulationStep()
-            s0 = self._free_station(min_start, clearance)
+            for _ in range(max(steps, 1)):  # one step at least: the fill is inserted in SUMO's first step
+                self._sumo_step()
+            self._check_density()
+            s0, speed = self._free_station(min_start, clearance, speed)
+            self.start_speed = speed
             x, y = self.ref.to_xy(s0 + self.center_offset, self.road.lane_center(self.ego_lane))
             yaw = self.ref.heading(s0)
             fx, fy = x + (self.ego.length / 2) * math.cos(yaw), y + (self.ego.length / 2) * math.sin(yaw)
-            tc.vehicle.add(EGO_ID, "r0", typeID="ego", depart="now", departSpeed=f"{max(speed, 0.0):.3f}")
+            # inserted standing (SUMO refuses a departure speed above the limit), then given its speed
+            tc.vehicle.add(EGO_ID, "r0", typeID="ego", depart="now", departSpeed="0")
             tc.vehicle.setSpeedMode(EGO_ID, 0)
             tc.vehicle.setLaneChangeMode(EGO_ID, 0)
             tc.vehicle.moveToXY(EGO_ID, "", -1, fx, fy, _sumo_angle(yaw), keepRoute=2)
-            tc.simulationStep()
+            self._t0 = float(tc.simulation.getTime())
+            self._sumo_step()
             if EGO_ID not in tc.vehicle.getIDList():
                 raise TrafficError("SUMO did not insert the ego vehicle.")
+            tc.vehicle.setPreviousSpeed(EGO_ID, max(speed, 0.0), 0.0)
             c = tc.constants
             tc.vehicle.subscribeContext(
                 EGO_ID, c.CMD_GET_VEHICLE_VARIABLE, PERCEPTION_RADIUS,
-                [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LENGTH, c.VAR_WIDTH, c.VAR_ACCELERATION],
+                [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LENGTH, c.VAR_WIDTH, c.VAR_ACCELERATION,
+                 c.VAR_LANE_ID],
             )  # fmt: skip
             self._perceive(s0)
         except TrafficError:
@@ -287,10 +385,63 @@ class SumoTraffic:
 
     def close(self) -> None:
         if self._tc is not None:
-            with contextlib.suppress(Exception):  # closing a simulation that already failed
+            with contextlib.suppress(Exception), _stderr_to_log():  # closing a simulation that already failed
                 self._tc.close()
             self._tc = None
+            self._finish_counts()
         self._cleanup()
+
+    # ---------------------------------------------------------------- counting
+    def _sumo_step(self) -> None:
+        """One SUMO step, counting what it inserted, teleported and (every second) the density."""
+        tc = self._tc
+        with _stderr_to_log():
+            tc.simulationStep()
+        sim = tc.simulation
+        # a vehicle that waited for insertion and is gone without departing was dropped (--max-depart-delay)
+        pending = set(sim.getPendingVehicles())
+        self.counts.vehicles_dropped += len(self._pending - pending - set(sim.getDepartedIDList()))
+        self._pending = pending
+        self.counts.teleports += sim.getStartingTeleportNumber()
+        self._steps += 1
+        if self._steps % DENSITY_EVERY == 0 and math.isfinite(self._t0):
+            self._density_samples.append(self.route_density())
+
+    def route_density(self) -> float:
+        """Vehicles on the route's through lanes per km and lane, now (the ego not counted)."""
+        lane = self._tc.lane
+        n = sum(lane.getLastStepVehicleNumber(ln) for ln in self._through_lanes)
+        vehicle = self._tc.vehicle
+        if math.isfinite(self._t0):
+            n -= sum(1 for v in self._own() if vehicle.getLaneID(v) in self._through_set)
+        return float(n) / (self.route.length / 1000.0 * self.road.n_lanes)
+
+    def _own(self) -> tuple[str, ...]:
+        return (EGO_ID, SHADOW_ID) if self._shadow_lane is not None else (EGO_ID,)
+
+    def _check_density(self) -> None:
+        """The density when the ego starts, refused when SUMO could not put the requested one on the road."""
+        got = self.route_density()
+        self.counts.density_at_start = got
+        want = self.demand.density
+        if want > 0 and got < (1.0 - DENSITY_TOLERANCE) * want:
+            raise TrafficError(
+                f"SUMO could place only {got:.1f} of the requested {want:g} vehicles per km and lane on this route "
+                f"({self.route.net_path.name}); it holds about {got:.0f}: lower --density."
+            )
+
+    def _finish_counts(self) -> None:
+        c = self.counts
+        c.density_mean = float(np.mean(self._density_samples)) if self._density_samples else c.density_at_start
+        log = self.log_path or (Path(self._tmp.name) / "sumo.log" if self._tmp is not None else None)
+        if log is None or not log.exists():
+            return
+        text = log.read_text(encoding="utf-8", errors="replace")
+        c.emergency_brakings = sum(
+            1
+            for m in _EMERGENCY.finditer(text)
+            if float(m.group(2)) >= self._t0 and m.group(1) not in (EGO_ID, SHADOW_ID)
+        )
 
     def _cleanup(self) -> None:
         if self._tmp is not None:
@@ -304,31 +455,49 @@ class SumoTraffic:
         self.close()
 
     # ---------------------------------------------------------------- perception
-    def _free_station(self, min_start: float, clearance: float) -> float:
+    def _free_station(self, min_start: float, clearance: float, speed: float) -> tuple[float, float]:
+        """The ego's start (rear-axle station, speed): the first station past ``min_start`` with
+        ``clearance`` metres free ahead and behind in its lane; in denser traffic, the station with
+        the most room on its tighter side (at least START_MIN_CLEARANCE), at no more than the speed
+        of the vehicle ahead when that one is closer than two seconds."""
         tc = self._tc
-        ids = tc.vehicle.getIDList()
-        xs = np.array([tc.vehicle.getPosition(v)[0] for v in ids], dtype=np.float64)
-        ys = np.array([tc.vehicle.getPosition(v)[1] for v in ids], dtype=np.float64)
+        ids = [v for v in tc.vehicle.getIDList() if v != EGO_ID]
+        if not ids:
+            return min_start, speed
+        front = np.array([tc.vehicle.getPosition(v) for v in ids], dtype=np.float64)
+        lengths = np.array([tc.vehicle.getLength(v) for v in ids], dtype=np.float64)
+        speeds = np.array([tc.vehicle.getSpeed(v) for v in ids], dtype=np.float64)
         lo_l, hi_l = self.road.lane_bounds(self.ego_lane)
-        s_all, l_all = self.ref.to_sl_near(xs, ys, min_start + 500.0, window=1200.0)
-        occupied = sorted(float(s) for s, l in zip(s_all, l_all, strict=True) if lo_l - 1.0 <= l < hi_l + 1.0)
-        s = min_start
+        s_all, l_all = self.ref.to_sl_near(front[:, 0], front[:, 1], min_start + 500.0, window=1200.0)
+        keep = (l_all >= lo_l - 1.0) & (l_all < hi_l + 1.0)
+        o_front, o_rear, o_v = s_all[keep], s_all[keep] - lengths[keep], speeds[keep]
         limit = min(self.road.length * 0.5, 3000.0)
-        while s < limit:
-            if all(abs(o - (s + self.front_offset)) > clearance for o in occupied):
-                return s
-            s += 5.0
-        raise TrafficError(
-            f"no free place for the ego in the first {limit:.0f} m of the route (density {self.demand.density:g} "
-            "vehicles per km and lane is too high)."
-        )
+        cand = np.arange(min_start, limit, 5.0)
+        e_front = cand[:, None] + self.front_offset
+        e_rear = e_front - self.ego.length
+        ahead = np.where(o_rear[None, :] >= e_front, o_rear[None, :] - e_front, np.inf)
+        behind = np.where(o_front[None, :] <= e_rear, e_rear - o_front[None, :], np.inf)
+        overlap = ~((o_rear[None, :] >= e_front) | (o_front[None, :] <= e_rear))
+        room = np.minimum(ahead.min(axis=1), behind.min(axis=1))
+        room[overlap.any(axis=1)] = -np.inf
+        if not cand.size or room.max() < START_MIN_CLEARANCE:
+            raise TrafficError(
+                f"no gap of {2 * START_MIN_CLEARANCE + self.ego.length:.0f} m for the ego in the first {limit:.0f} m "
+                f"of the route (density {self.demand.density:g} vehicles per km and lane is too high)."
+            )
+        ok = np.flatnonzero(room >= clearance)
+        k = int(ok[0]) if ok.size else int(np.argmax(room))
+        gap_ahead = float(ahead[k].min())
+        if gap_ahead < 2.0 * speed:
+            speed = min(speed, float(o_v[int(np.argmin(ahead[k]))]))
+        return float(cand[k]), speed
 
     def _perceive(self, ego_s: float) -> None:
         """Read the vehicles around the ego from SUMO into Frenet snapshots."""
         tc = self._tc
         c = tc.constants
         res = tc.vehicle.getContextSubscriptionResults(EGO_ID)
-        ids = [v for v in res if v != EGO_ID]
+        ids = [v for v in res if v not in (EGO_ID, SHADOW_ID)]
         self.max_vehicles = max(self.max_vehicles, len(ids))
         if not ids:
             self._snaps, self._box_ids, self._boxes = [], [], np.zeros((0, 4, 2))
@@ -348,6 +517,12 @@ class SumoTraffic:
             s, l = float(s_arr[k]), float(l_arr[k])
             if not (lo_edge - LATERAL_REACH <= l <= hi_edge + LATERAL_REACH):
                 continue
+            if res[vid][c.VAR_LANE_ID] in self.route.off_route:
+                # on another road: a ramp beside the carriageway (beside it whatever its position says,
+                # until SUMO moves it on), or one that crosses it (an overpass: not there at all)
+                if abs(_wrap(float(ang[k]) - self.ref.heading(s))) > OFF_ROUTE_HEADING:
+                    continue
+                l = min(l, lo_edge - 0.5 * float(width[k]) - OFF_ROUTE_CLEARANCE)
             if not (ego_s - PERCEPTION_BEHIND <= s <= ego_s + PERCEPTION_RADIUS):
                 continue
             prev = self._last_l.get(vid)
@@ -388,15 +563,20 @@ class SumoTraffic:
         fy = ego.y + self.front_offset * math.sin(ego.yaw)
         try:
             tc.vehicle.moveToXY(EGO_ID, "", -1, fx, fy, _sumo_angle(ego.yaw), keepRoute=2)
-            tc.simulationStep()
+            self._place_shadow(ego)
+            self._sumo_step()
             # the speed and acceleration SUMO's drivers see are the ego's own, not the ones SUMO
             # would derive from the moved distance (which includes the lateral motion)
             tc.vehicle.setPreviousSpeed(EGO_ID, max(ego.v, 0.0), ego.a)
+            if self._shadow_lane is not None:
+                tc.vehicle.setPreviousSpeed(SHADOW_ID, max(ego.v, 0.0), ego.a)
             collisions = tc.simulation.getCollisions()
         except Exception as exc:
             raise TrafficError(f"SUMO failed at t = {ego.t:.1f} s of the drive: {_first_line(exc)}") from None
         for col in collisions:  # SUMO's own check: each pair once (it repeats while they overlap)
             pair = (col.collider, col.victim)
+            if SHADOW_ID in pair:
+                continue  # the shadow stands where the ego's body is: lcpersona's footprints judge it
             if pair not in self._pairs:
                 self._pairs.add(pair)
                 if EGO_ID in pair:
@@ -406,6 +586,39 @@ class SumoTraffic:
                     self.traffic_collision_log.append((ego.t, col.collider, col.victim, col.type))
         self._perceive(ego.s + self.center_offset)
         self._check(ego)
+
+    def _place_shadow(self, ego: EgoPose) -> None:
+        """SUMO puts a vehicle moved by TraCI in one lane, the one its centre is in, so the drivers
+        of a lane the ego cuts into would see it only once its centre crossed the line. While the
+        ego's body reaches over a lane line, a shadow of it (SHADOW_ID, the ego's size and speed)
+        stands in the other lane beside it, as SUMO's own lane-changing vehicles occupy a shadow lane:
+        the drivers behind react from the moment a wheel crosses the marking."""
+        road = self.road
+        ref = self.ref
+        dpsi = ego.yaw - ref.heading(ego.s)
+        lc = ego.l + self.center_offset * math.sin(dpsi)  # the body centre's offset
+        reach = 0.5 * self.ego.width * abs(math.cos(dpsi)) + 0.5 * self.ego.length * abs(math.sin(dpsi))
+        lane = road.lane_of(lc)
+        lo, hi = road.lane_bounds(lane)
+        target = None
+        if lc + reach > hi + SHADOW_OVERLAP and road.has_lane(lane + 1):
+            target = lane + 1
+        elif lc - reach < lo - SHADOW_OVERLAP and road.has_lane(lane - 1):
+            target = lane - 1
+        tc = self._tc
+        if target is None:
+            if self._shadow_lane is not None:
+                tc.vehicle.remove(SHADOW_ID)
+                self._shadow_lane = None
+            return
+        sc = ego.s + self.center_offset * math.cos(dpsi) + 0.5 * self.ego.length  # its front, on the road
+        x, y = ref.to_xy(sc, road.lane_center(target))
+        if self._shadow_lane is None:
+            tc.vehicle.add(SHADOW_ID, "r0", typeID="ego", depart="now", departSpeed="0")  # its speed: after the step
+            tc.vehicle.setSpeedMode(SHADOW_ID, 0)
+            tc.vehicle.setLaneChangeMode(SHADOW_ID, 0)
+        tc.vehicle.moveToXY(SHADOW_ID, "", -1, x, y, _sumo_angle(ref.heading(sc)), keepRoute=2)
+        self._shadow_lane = target
 
     def _check(self, ego: EgoPose) -> None:
         """Footprint collisions, and the gap / TTC / headway / follower signals of this step."""
@@ -423,8 +636,12 @@ class SumoTraffic:
         half_w = self.ego.width / 2
         lead_gap, lead_dv = math.inf, 0.0
         foll_gap, foll_acc, foll_id = math.inf, math.nan, ""
+        shadow = self.road.lane_bounds(self._shadow_lane) if self._shadow_lane is not None else None
         for o in self._snaps:
-            if abs(o.l - ego.l) >= half_w + o.width / 2:
+            overlaps = abs(o.l - ego.l) < half_w + o.width / 2
+            # behind, the follower is also the one in the lane the ego's body reaches into (its shadow's)
+            in_shadow = shadow is not None and shadow[0] <= o.l < shadow[1]
+            if not overlaps and not (in_shadow and o.s < es):
                 continue
             gap = abs(o.s - es) - (o.length + self.ego.length) / 2
             if o.s >= es and gap < lead_gap:
@@ -438,6 +655,11 @@ class SumoTraffic:
         log.thw.append(max(lead_gap, 0.0) / ego.v if ego.v > 1.0 and math.isfinite(lead_gap) else math.inf)
         log.follower_accel.append(foll_acc)
         log.follower.append(foll_id)
+
+
+def _wrap(angle: float) -> float:
+    """An angle in (-pi, pi]."""
+    return math.atan2(math.sin(angle), math.cos(angle))
 
 
 def _sumo_angle(yaw: float) -> float:

@@ -75,7 +75,7 @@ def test_bad_networks_and_edges_give_one_line_errors(tmp_path: Path, small_net: 
         ({"lanes": 0}, "'lanes' must be a number in \\[1, 8\\]"),
         (
             {"ramps": [{"kind": "on", "at": 700.0, "lane_length": 250.0, "length": 300.0, "speed_kmh": 80.0}]},
-            "'ramps\\[0\\].kind' must be 'entry' or 'exit'. Got 'on' instead.",
+            "'ramps\\[0\\].kind' must be one of entry, exit, lane. Got 'on' instead.",
         ),
         ({"alignment": [{"arc": {"radius": 10.0, "angle": 5.0}}]}, "'alignment\\[0\\].arc.radius' must be a number"),
         ({"alignment": []}, "'alignment' must be a non-empty list"),

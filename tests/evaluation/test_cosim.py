@@ -1,0 +1,227 @@
+"""A truthful co-simulation: SUMO sees the ego's true speed and its cut-ins as they start, ramp cars
+are beside the road until SUMO moves them on, the requested density is on the road, and what SUMO
+dropped, teleported or warned of is counted and logged (not printed)."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lcpersona.errors import TrafficError
+from lcpersona.sim.sumo_bridge import EGO_ID, SHADOW_ID, SumoTraffic, TrafficDemand, load_libsumo
+from lcpersona.sim.sumo_net import Route, load_route, netconvert_binary
+from lcpersona.sim.traffic import EgoPose
+from lcpersona.vehicle import DEFAULT_VEHICLE
+from tests.evaluation.random_motorway import plan_motorway, random_motorway
+
+pytestmark = pytest.mark.slow
+EMPTY = TrafficDemand(density=0.0, warmup=0.0)
+
+
+def _pose(route: Route, t: float, s: float, l: float, v: float) -> EgoPose:
+    ref = route.road.reference
+    x, y = ref.to_xy(s, l)
+    return EgoPose(t, x, y, ref.heading(s), v, 0.0, s, l)
+
+
+def test_sumo_knows_the_ego_at_its_true_speed(small_net: Path) -> None:
+    """40 m/s on a 130 km/h road: SUMO's speed of the ego is the ego's, not a speed-factor's limit."""
+    route = load_route(small_net)
+    tc = load_libsumo()
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=EMPTY, seed=1) as traffic:
+        s0 = traffic.start(speed=40.0, min_start=300.0)
+        s = s0
+        for k in range(1, 31):
+            s += 4.0
+            traffic.step(0.1, _pose(route, 0.1 * k, s, 0.0, 40.0))
+            assert tc.vehicle.getSpeed(EGO_ID) == pytest.approx(40.0, abs=1e-9)
+        assert tc.vehicle.getSpeedFactor(EGO_ID) == 1.0
+
+
+def _follower_sees(route: Route, l_ego: float) -> tuple[str | None, float]:
+    """A SUMO car 20 m behind in the left lane; the ego drives 1 s at offset l_ego in the right lane.
+    Returns the car's leader and its lowest acceleration."""
+    tc = load_libsumo()
+    ref = route.road.reference
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=EMPTY, seed=1) as traffic:
+        s0 = traffic.start(speed=30.0, min_start=300.0)
+        back = ref.to_xy(s0 - 20.0, route.road.lane_center(1))
+        tc.vehicle.add("f", "r0", typeID="car", depart="now", departSpeed="30")
+        tc.vehicle.moveToXY("f", "", -1, back[0], back[1], tc.vehicle.getAngle(EGO_ID), keepRoute=2)
+        s, leader, acc = s0, None, math.inf
+        for k in range(1, 11):
+            s += 3.0
+            traffic.step(0.1, _pose(route, 0.1 * k, s, l_ego, 30.0))
+            found = tc.vehicle.getLeader("f", 100.0)
+            leader = found[0] if found else None
+            acc = min(acc, tc.vehicle.getAcceleration("f"))
+            assert all(o.name != SHADOW_ID for o in traffic.snapshots())
+        assert traffic.collisions == [] and traffic.sumo_collisions == 0
+    return leader, acc
+
+
+def test_the_lane_the_ego_cuts_into_sees_it_once_its_body_crosses_the_line(small_net: Path) -> None:
+    route = load_route(small_net)
+    line = route.road.lane_bounds(0)[1]
+    half = DEFAULT_VEHICLE.width / 2
+    # the body 0.3 m over the line, the centre still 1.3 m or more inside the right lane
+    over = line - half + 0.3
+    assert line - over > 0.5
+    leader, acc = _follower_sees(route, over)
+    assert leader == SHADOW_ID
+    assert acc < -1.0  # it brakes for the ego cutting in 20 m ahead of it
+    leader, acc = _follower_sees(route, line - half - 0.3)  # inside its own lane: no shadow
+    assert leader is None and acc > -0.5
+
+
+def _direct_merge_seed() -> int:
+    for seed in range(40):
+        lay = plan_motorway(seed)
+        if any(f.kind == "on" and not f.parallel for f in lay.features):
+            return seed
+    raise AssertionError("no random motorway with a direct merge in 40 seeds")
+
+
+def test_a_ramp_car_waiting_at_a_direct_merge_is_beside_the_road(tmp_path: Path) -> None:
+    """On a random motorway with a direct merge (no acceleration lane), a car stopped at the end
+    of the ramp is perceived beside the road, at its station, until it enters the junction."""
+    seed = _direct_merge_seed()
+    net, start, end = random_motorway(seed, tmp_path, netconvert_binary())
+    route = load_route(net, start, end)
+    lay = plan_motorway(seed)
+    ramp = next(i for i, f in enumerate(f for f in lay.features if f.kind == "on") if not f.parallel)
+    ramp_edge = f"on_{ramp}"
+    tc = load_libsumo()
+    ref = route.road.reference
+    lo_edge = route.road.edges[0]
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=EMPTY, seed=1) as traffic:
+        traffic.start(speed=20.0, min_start=50.0)
+        length = tc.lane.getLength(f"{ramp_edge}_0")
+        joins = next(j for r, j in route.on_ramps if r == ramp_edge)
+        tc.route.add("ramp_route", [ramp_edge, *route.edges[route.edges.index(joins) :]])
+        tc.vehicle.add("rampcar", "ramp_route", typeID="car", depart="now", departPos=f"{length - 1.0:.2f}",
+                       departSpeed="0")  # fmt: skip
+        tc.vehicle.setSpeed("rampcar", 0.0)
+        tc.simulationStep()
+        x, y = tc.vehicle.getPosition("rampcar")  # its front
+        s_arr, _ = ref.to_sl_near(np.array([x]), np.array([y]), 0.0, window=route.length * 2)
+        s_r = float(s_arr[0])
+        traffic.step(0.1, _pose(route, 0.1, s_r - 40.0, 0.0, 20.0))
+        seen = {o.name: o for o in traffic.snapshots()}
+        car = seen["rampcar"]
+        assert car.l + car.width / 2 <= lo_edge - 0.3 + 1e-9
+        assert car.s == pytest.approx(s_r - 2.3, abs=1.5)  # its centre
+        assert car.dl == 0.0
+
+
+def _overpass_network(d: Path) -> Path:
+    """A straight 3 km two-lane carriageway and, 1.5 km along, a road crossing over it at right
+    angles (no junction: a bridge)."""
+    (d / "o.nod.xml").write_text(
+        '<nodes><node id="a" x="0" y="0"/><node id="b" x="3000" y="0"/>'
+        '<node id="c" x="1500" y="-300"/><node id="d" x="1500" y="300"/></nodes>'
+    )
+    (d / "o.edg.xml").write_text(
+        '<edges><edge id="main" from="a" to="b" numLanes="2" speed="33.33" width="3.75"/>'
+        '<edge id="bridge" from="c" to="d" numLanes="1" speed="20" width="3.5"/></edges>'
+    )
+    out = d / "overpass.net.xml"
+    subprocess.run(
+        [netconvert_binary(), "-n", str(d / "o.nod.xml"), "-e", str(d / "o.edg.xml"), "-o", str(out),
+         "--no-turnarounds", "true", "--no-warnings", "true"],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    return out
+
+
+def test_a_car_on_an_overpass_is_not_in_the_ego_lane(tmp_path: Path) -> None:
+    """By its position alone a car on a bridge over the motorway stands in the ego's lane (and
+    crosses it at 20 m/s); by SUMO's lanes it is on another road and not perceived."""
+    route = load_route(_overpass_network(tmp_path), "main", "main")
+    tc = load_libsumo()
+    ref = route.road.reference
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=EMPTY, seed=1) as traffic:
+        traffic.start(speed=20.0, min_start=50.0)
+        tc.route.add("over", ["bridge"])
+        half = tc.lane.getLength("bridge_0") / 2
+        tc.vehicle.add("bridgecar", "over", typeID="car", depart="now", departPos=f"{half:.2f}", departSpeed="20")
+        tc.simulationStep()
+        x, y = tc.vehicle.getPosition("bridgecar")
+        s_arr, l_arr = ref.to_sl_near(np.array([x]), np.array([y]), 1500.0, window=400.0)
+        assert route.road.edges[0] < float(l_arr[0]) < route.road.edges[1]  # the precondition
+        traffic.step(0.1, _pose(route, 0.1, float(s_arr[0]) - 30.0, 0.0, 20.0))
+        assert "bridgecar" in tc.vehicle.getIDList()
+        assert [o.name for o in traffic.snapshots()] == []
+
+
+@pytest.mark.parametrize("density", [12.0, 30.0])
+def test_the_requested_density_is_on_the_road_before_and_during_the_drive(small_net: Path, density: float) -> None:
+    route = load_route(small_net)
+    demand = TrafficDemand(density=density, warmup=10.0)
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=demand, seed=3) as traffic:
+        s0 = traffic.start(speed=25.0, min_start=100.0)
+        assert traffic.counts.density_at_start == pytest.approx(density, rel=0.15)
+        s = s0
+        for k in range(1, 301):  # 30 s, the ego at 25 m/s in the right lane
+            s += 2.5
+            traffic.step(0.1, _pose(route, 0.1 * k, s, 0.0, 25.0))
+    c = traffic.counts
+    assert c.density_requested == density
+    assert c.density_mean == pytest.approx(density, rel=0.15)
+    assert c.teleports == 0
+
+
+def test_a_vehicle_sumo_cannot_insert_is_counted_as_dropped(small_net: Path) -> None:
+    route = load_route(small_net)
+    tc = load_libsumo()
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=EMPTY, seed=1) as traffic:
+        traffic.start(speed=20.0, min_start=300.0)
+        lane, pos = tc.vehicle.getLaneID(EGO_ID), tc.vehicle.getLanePosition(EGO_ID)
+        # onto the ego's own place, at 30 m/s: never safe, so dropped after --max-depart-delay (1 s)
+        tc.vehicle.add("late", "r0", typeID="car", depart="now", departLane=lane.rsplit("_", 1)[1],
+                       departPos=f"{pos - 2.0:.2f}", departSpeed="30")  # fmt: skip
+        s = traffic.route.road.reference.to_sl(*tc.vehicle.getPosition(EGO_ID))[0]
+        for k in range(1, 31):
+            traffic.step(0.1, _pose(route, 0.1 * k, s, 0.0, 0.0))
+    assert traffic.counts.vehicles_dropped == 1
+
+
+def test_a_density_the_lanes_cannot_hold_is_refused(small_net: Path) -> None:
+    route = load_route(small_net)
+    with pytest.raises(TrafficError, match=r"does not fit: with 0.6 trucks the right lane holds at most \d+"):
+        SumoTraffic(route, DEFAULT_VEHICLE, demand=TrafficDemand(density=60.0, truck_share=0.6)).start(speed=20.0)
+    assert not load_libsumo().simulation.isLoaded()
+
+
+def test_sumo_warnings_go_to_the_log_and_emergency_brakings_are_counted(
+    small_net: Path, tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """A SUMO car at 33 m/s towards a truck stopped 45 m ahead of it must brake at its emergency
+    deceleration: SUMO warns, the warning is in the log file, not on the console, and counted."""
+    route = load_route(small_net)
+    tc = load_libsumo()
+    ref = route.road.reference
+    log = tmp_path / "logs" / "drive.log"
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=EMPTY, seed=1, log_path=log) as traffic:
+        s0 = traffic.start(speed=20.0, min_start=300.0)
+        lane1 = route.road.lane_center(1)
+        for vid, vtype, ds, speed in (("stopped", "truck", 200.0, "0"), ("fast", "car", 200.0 - 16.5 - 45.0, "33")):
+            x, y = ref.to_xy(s0 + ds, lane1)
+            tc.vehicle.add(vid, "r0", typeID=vtype, depart="now", departSpeed=speed)
+            tc.vehicle.moveToXY(vid, "", -1, x, y, tc.vehicle.getAngle(EGO_ID), keepRoute=2)
+        tc.vehicle.setSpeed("stopped", 0.0)
+        tc.vehicle.setSpeed("fast", 33.0)
+        s = s0
+        for k in range(1, 41):
+            if k == 2:
+                tc.vehicle.setSpeed("fast", -1)  # from here SUMO drives it
+            s += 2.0
+            traffic.step(0.1, _pose(route, 0.1 * k, s, 0.0, 20.0))
+    assert traffic.counts.emergency_brakings >= 1
+    text = log.read_text()
+    assert "Vehicle 'fast' performs emergency braking" in text
+    assert "emergency braking" not in capfd.readouterr().err
