@@ -23,7 +23,7 @@ import subprocess
 import sys
 import tempfile
 import xml.sax
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -52,14 +52,17 @@ KMH = 1 / 3.6
 SHAPE_STEP = 10.0  # [m] spacing of the points of a built edge's shape (chord error < 2 cm at R >= 800 m)
 RAMP_SWING = 60.0  # [m] how far from the carriageway a ramp starts / ends
 VCLASS = "passenger"
+RAMP_KINDS = ("entry", "exit", "lane")
 DEFAULT_DESCRIPTION = "motorway.yaml"
 DEFAULT_NETWORK = "motorway.net.xml"
 
 
 @dataclass(frozen=True)
 class RampSpec:
-    """A ramp on the right: ``kind`` "entry" (on-ramp) or "exit" (off-ramp); the extra lane runs from ``at`` for
-    ``lane_length`` metres (along the carriageway's left edge); the ramp road is ``length`` long."""
+    """A ramp on the right: ``kind`` "entry" (on-ramp), "exit" (off-ramp) or "lane" (a lane added on
+    the right and dropped again, no ramp road: from ``at`` = 0 it is a lane drop); the extra lane runs
+    from ``at`` for ``lane_length`` metres (along the carriageway's left edge); the ramp road is
+    ``length`` long."""
 
     kind: str
     at: float
@@ -133,14 +136,29 @@ def parse_description(data: Any, source: str = "<memory>") -> MotorwayDescriptio
     for i, raw in enumerate(top.get("ramps") or []):
         r = _mapping(raw, {"kind", "at", "lane_length", "length", "speed_kmh"}, f"ramps[{i}].", source)
         kind = r.get("kind")
-        if kind not in ("entry", "exit"):
-            raise NetworkError(f"{source}: 'ramps[{i}].kind' must be 'entry' or 'exit'. Got {kind!r} instead.")
-        spec = RampSpec(
-            kind=kind, at=_num(r, "at", f"ramps[{i}].", source, 1.0, total),
-            lane_length=_num(r, "lane_length", f"ramps[{i}].", source, 50.0, 2000.0),
-            length=_num(r, "length", f"ramps[{i}].", source, 100.0, 5000.0),
-            speed=_num(r, "speed_kmh", f"ramps[{i}].", source, 10.0, 300.0) * KMH,
-        )  # fmt: skip
+        if kind not in RAMP_KINDS:
+            raise NetworkError(
+                f"{source}: 'ramps[{i}].kind' must be one of {', '.join(RAMP_KINDS)}. Got {kind!r} instead."
+            )
+        where = f"ramps[{i}]."
+        if kind == "lane":  # an added lane and its drop: no ramp road
+            extra = sorted(set(r) & {"length", "speed_kmh"})
+            if extra:
+                raise NetworkError(f"{source}: '{where}{extra[0]}' is for ramps; a 'lane' has only at and lane_length.")
+            spec = RampSpec(
+                kind=kind,
+                at=_num(r, "at", where, source, 0.0, total),
+                lane_length=_num(r, "lane_length", where, source, 50.0, 1e5),
+                length=0.0,
+                speed=0.0,
+            )
+        else:
+            spec = RampSpec(
+                kind=kind, at=_num(r, "at", where, source, 1.0, total),
+                lane_length=_num(r, "lane_length", where, source, 50.0, 2000.0),
+                length=_num(r, "length", where, source, 100.0, 5000.0),
+                speed=_num(r, "speed_kmh", where, source, 10.0, 300.0) * KMH,
+            )  # fmt: skip
         if spec.at + spec.lane_length > total - 50.0 or (kind == "entry" and spec.at < spec.length * 0.5):
             raise NetworkError(f"{source}: 'ramps[{i}]' does not fit on the {total:g} m alignment.")
         ramps.append(spec)
@@ -188,7 +206,8 @@ def _plain_xml(desc: MotorwayDescription) -> tuple[str, str, str]:
     # main-line cut points: where an extra lane starts and ends
     cuts = [(0.0, "start")]
     for i, r in enumerate(desc.ramps):
-        cuts += [(r.at, f"{r.kind}{i}a"), (r.at + r.lane_length, f"{r.kind}{i}b")]
+        cuts += [(r.at, f"{r.kind}{i}a")] if r.at > 0 else []  # a lane from the start: the start node
+        cuts.append((r.at + r.lane_length, f"{r.kind}{i}b"))
     cuts.append((total, "end"))
     nodes = [
         f'  <node id="{name}" x="{left.to_xy(s, 0.0)[0]:.3f}" y="{left.to_xy(s, 0.0)[1]:.3f}"/>' for s, name in cuts
@@ -202,12 +221,11 @@ def _plain_xml(desc: MotorwayDescription) -> tuple[str, str, str]:
         return [left.to_xy(float(s), 0.0 if offset is None else float(offset(s))) for s in ss]
 
     border = w * n  # the through lanes' right border: a ramp's left border meets it
-    extra = {f"{r.kind}{i}": r for i, r in enumerate(desc.ramps)}
     main_ids: list[tuple[str, int]] = []
     for j in range(len(cuts) - 1):
         (s0, a), (s1, b) = cuts[j], cuts[j + 1]
-        key = a[:-1] if a.endswith("a") and a[:-1] in extra else None
-        lanes = n + 1 if key else n
+        # one extra lane where a ramp's (or an added) lane runs
+        lanes = n + sum(1 for r in desc.ramps if r.at - 1e-6 <= s0 < r.at + r.lane_length - 1e-6)
         eid = f"main{j}"
         main_ids.append((eid, lanes))
         edges.append(
@@ -215,6 +233,8 @@ def _plain_xml(desc: MotorwayDescription) -> tuple[str, str, str]:
             f'priority="10" shape="{_pts(shape(s0, s1))}"/>'
         )
     for i, r in enumerate(desc.ramps):
+        if r.kind == "lane":
+            continue
         rid = f"{r.kind}ramp{i}"
         entry = r.kind == "entry"
         # an on-ramp swings in to the carriageway's right border at `at`; an off-ramp swings out after its lane
@@ -239,9 +259,11 @@ def _plain_xml(desc: MotorwayDescription) -> tuple[str, str, str]:
         (e0, n0), (e1, n1) = main_ids[j], main_ids[j + 1]
         for k in range(n):
             cons.append(f'  <connection from="{e0}" to="{e1}" fromLane="{n0 - n + k}" toLane="{n1 - n + k}"/>')
-        if n1 > n0 and cuts[j + 1][1].startswith("exit"):  # a deceleration lane opens from the right lane
+        if n1 > n0 and cuts[j + 1][1].startswith(("exit", "lane")):  # a deceleration / added lane opens on the right
             cons.append(f'  <connection from="{e0}" to="{e1}" fromLane="0" toLane="0"/>')
     for i, r in enumerate(desc.ramps):
+        if r.kind == "lane":
+            continue
         rid = f"{r.kind}ramp{i}"
         j = next(k for k, (s, name) in enumerate(cuts) if name == f"{r.kind}{i}a")
         if r.kind == "entry":
@@ -301,6 +323,12 @@ class Route:
         off_ramps: (route edge, ramp edge) for every edge outside the route that leaves it.
         lane_shapes: every non-internal lane of the network as an (N, 2) polyline, for maps.
         speed_limit: the highest limit along the route [m/s].
+        lane_index: SUMO lane id -> the road's lane for every lane of a route edge and every junction
+            lane between two route edges (0: the rightmost through lane; -1, -2: extra lanes to its
+            right, such as an acceleration lane); perception places vehicles by it, not by position.
+        off_route: the lanes of every other edge, and the junction lanes towards them: a vehicle there
+            is beside the road (a ramp) or not on it (a crossing road), whatever its position says. A
+            junction lane from a ramp onto the route is in neither: a vehicle there is merging.
     """
 
     net_path: Path
@@ -312,6 +340,8 @@ class Route:
     off_ramps: tuple[tuple[str, str], ...]
     lane_shapes: tuple[FloatArray, ...]
     speed_limit: float
+    lane_index: dict[str, int] = field(default_factory=dict)
+    off_route: frozenset[str] = frozenset()
 
     @property
     def length(self) -> float:
@@ -437,8 +467,34 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
     shapes = tuple(
         np.asarray(ln.getShape(), dtype=np.float64) for e in net.getEdges(withInternal=False) for ln in e.getLanes()
     )
+    lane_index, off_route = _lane_maps(net, chain, n_through)
     return Route(
         net_path=path, edges=tuple(e.getID() for e in chain), road=road, edge_starts=edge_starts,
         n_lanes=tuple(len(e.getLanes()) for e in chain), on_ramps=on, off_ramps=off, lane_shapes=shapes,
-        speed_limit=max(limits),
+        speed_limit=max(limits), lane_index=lane_index, off_route=off_route,
     )  # fmt: skip
+
+
+def _lane_maps(net: Any, chain: list[Any], n_through: int) -> tuple[dict[str, int], frozenset[str]]:
+    """The route's lanes by SUMO lane id (see :class:`Route`) and the lanes beside it."""
+    on_route = {e.getID(): len(e.getLanes()) - n_through for e in chain}  # edge -> index of through lane 0
+    index: dict[str, int] = {}
+    off: set[str] = set()
+    for e in net.getEdges(withInternal=False):
+        first = on_route.get(e.getID())
+        for ln in e.getLanes():
+            if first is None:
+                off.add(ln.getID())
+            else:
+                index[ln.getID()] = ln.getIndex() - first
+            for con in ln.getOutgoing():
+                via = con.getViaLaneID()
+                if not via:
+                    continue
+                to_first = on_route.get(con.getTo().getID())
+                if first is not None and to_first is not None:
+                    index[via] = con.getToLane().getIndex() - to_first
+                elif to_first is None:
+                    off.add(via)  # towards another road (an exit); a junction lane onto the route is
+                    # neither: a vehicle on it is merging, placed by its position (a cut-in as it comes)
+    return index, frozenset(off)
