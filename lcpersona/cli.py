@@ -602,7 +602,10 @@ def evaluate(
     density: Annotated[
         float, typer.Option(min=0.0, max=60.0, callback=finite, help="Traffic density [vehicles per km and lane].")
     ] = 12.0,
-    net: Annotated[str | None, typer.Option(help="A SUMO .net.xml (default: the shipped motorway).")] = None,
+    net: Annotated[
+        str | None,
+        typer.Option(help="A SUMO .net.xml, or a shipped one: motorway (default), three_lane, lane_drop."),
+    ] = None,
     start_edge: Annotated[str | None, typer.Option(help="Route start edge (default: the longest path).")] = None,
     end_edge: Annotated[str | None, typer.Option(help="Route end edge (with --start-edge).")] = None,
     vehicle: Annotated[str, typer.Option(help="Ego vehicle model: kinematic (default) or dynamic.")] = "kinematic",
@@ -611,6 +614,18 @@ def evaluate(
     out: Annotated[
         str | None, typer.Option(help="Write events/runs parquet, the table (CSV, Markdown) and figures here.")
     ] = None,
+    window: Annotated[
+        str, typer.Option(help="Lane-change window: motion (the paper's, default) or centre (0.1 m off the centres).")
+    ] = "motion",
+    keep_right_ttc: Annotated[
+        float | None,
+        typer.Option(
+            min=0.5, max=120.0, callback=finite, help="Return right only for this free stretch [s] (default 8)."
+        ),
+    ] = None,
+    reference: Annotated[
+        bool, typer.Option("--reference", help="Also drive SUMO's own car (LC2013) per seed: its lane changes/km.")
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Complete drives of the presets through SUMO traffic on a motorway: the paper's KPI table."""
@@ -624,14 +639,15 @@ def evaluate(
     from lcpersona.params import Level, Style, StyleTable
     from lcpersona.sim.simulation import VehicleModel
     from lcpersona.sim.sumo_bridge import TrafficDemand
+    from lcpersona.sim.sumo_net import resolve_network
 
     st = StyleTable.load(table)
     picked_styles = _names(styles, Style.parse, tuple(Style))
     picked_levels = _names(levels, Level.parse, tuple(Level))
     cfg = DriveConfig(
-        net=Path(net) if net else None, start_edge=start_edge, end_edge=end_edge,
+        net=resolve_network(net) if net else None, start_edge=start_edge, end_edge=end_edge,
         demand=TrafficDemand(density=density), model=VehicleModel.parse(vehicle),
-        log_dir=Path(out) / "sumo-logs" if out else None,
+        log_dir=Path(out) / "sumo-logs" if out else None, window=window, keep_right_ttc=keep_right_ttc,
     )  # fmt: skip
     if out:
         prepare_output_dir(out, what="evaluation output folder")
@@ -641,7 +657,7 @@ def evaluate(
         ev = evaluate_table(
             st, styles=picked_styles, levels=picked_levels, seeds=range(seed, seed + seeds), config=cfg,
             workers=workers or os.cpu_count() or 1, executor="dask" if scheduler else "local", scheduler=scheduler,
-            progress=progress, cache_dir=Path(out) / "drives" if out else None,
+            progress=progress, cache_dir=Path(out) / "drives" if out else None, reference=reference,
         )  # fmt: skip
     except KeyboardInterrupt:
         bar.close()
@@ -667,6 +683,15 @@ def evaluate(
         typer.echo(table_markdown(summary_table(ev)).rstrip())
         sp = result["agreement"]["spearman"]
         typer.echo("Spearman vs the paper's table: " + ", ".join(f"{k} {v}" for k, v in sp.items()))
+        tr = result["traffic"]
+        typer.echo(
+            f"Traffic: {tr['density_at_start']} veh/km/lane at the start, {tr['density_mean']} on average "
+            f"(requested {tr['density_requested']}); {tr['vehicles_dropped']} vehicle(s) dropped, "
+            f"{tr['teleports']} teleport(s), {tr['emergency_brakings']} emergency braking(s) (SUMO's log)."
+        )
+        if result["reference"]:
+            ref = result["reference"]
+            typer.echo(f"SUMO's own car on the same seeds: {ref['changes_per_km']} lane changes per km.")
         if out:
             typer.echo(f"Outputs in {out}/")
     if ev.pending:

@@ -8,9 +8,11 @@ the KPIs of :mod:`lcpersona.sim.kpi` and three safety figures over its window:
 - ``min_ttc``: the smallest time to collision to the vehicle ahead (footprints overlapping
   laterally; inf when never closing) [s];
 - ``min_thw``: the smallest time headway to it [s];
-- ``follower_decel``: the largest deceleration of the vehicle right behind the ego, from the
-  event's start to ``FOLLOWER_WINDOW`` seconds after its end: what the change forced on the car
-  it cut in front of [m/s^2, >= 0; 0 with no follower].
+- ``follower_decel``: the largest deceleration (averaged over 0.5 s) of the vehicle behind the ego
+  in the target lane (behind its shadow while the body reaches over the line, then right behind
+  it), from the event's start to ``FOLLOWER_WINDOW`` seconds after its end: what the change forced
+  on the car it cut in front of [m/s^2, >= 0; 0 with no follower]. A car braking behind in the lane
+  the ego leaves is not the change's doing.
 
 and the lane change's own lateral acceleration, ``a_y - v^2 kappa_road`` (the curve's share taken
 out): ``max_abs_ay_lc`` and ``E_ay_lc``. The run is judged by the safety monitor
@@ -36,19 +38,20 @@ from lcpersona.params import StyleParams
 from lcpersona.planning.path import path_horizon
 from lcpersona.safety.monitor import monitor_run
 from lcpersona.safety.rules import R79_DECELERATION
-from lcpersona.sim.kpi import lane_change_events
+from lcpersona.sim.kpi import WINDOWS, lane_change_events
 from lcpersona.sim.road import PolylineLine
-from lcpersona.sim.scenario import EgoSpec, Scenario
+from lcpersona.sim.scenario import DeciderConfig, EgoSpec, Scenario
 from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
 from lcpersona.sim.sumo_bridge import SumoTraffic, TrafficDemand
 from lcpersona.sim.sumo_net import Route, default_network, load_route
 from lcpersona.validation import check_closed_ranges
 
-__all__ = ["EVENT_EXTRAS", "FOLLOWER_WINDOW", "DriveConfig", "DriveResult", "drive"]
+__all__ = ["EVENT_EXTRAS", "FOLLOWER_WINDOW", "DriveConfig", "DriveResult", "drive", "reference_drive"]
 
 #: What a drive adds to each lane-change event's KPIs, in this order.
 EVENT_EXTRAS = ("max_abs_ay_lc", "E_ay_lc", "s_start", "x", "y", "min_ttc", "min_thw", "follower_decel")
 FOLLOWER_WINDOW = 3.0  # [s] after a change's end in which the follower's braking counts
+FOLLOWER_AVERAGE = 5  # SUMO steps (0.5 s) over which a follower's braking is averaged
 PATH_EVERY = 1.0  # [s] spacing of the ego path kept for the route map
 #: The ego starts at the first free place past this station [m]: the inflow enters at the route's
 #: start at its desired speed, and needs room to settle behind a slower ego.
@@ -69,6 +72,10 @@ class DriveConfig:
         start_speed: the ego's speed when it starts [m/s].
         max_duration: a drive that has not reached the end after this long stops there [s].
         log_dir: SUMO's messages and warnings of every drive go to a file here (None: discarded).
+        window: how a lane change's events are cut (:mod:`lcpersona.sim.kpi`): "motion" (default:
+            from the start of the lateral motion to its end, the paper's reading) or "centre" (from
+            0.1 m off the origin lane's centre to 0.1 m off the target's, lcpersona's before).
+        keep_right_ttc: the decider's :attr:`~lcpersona.sim.scenario.DeciderConfig.keep_right_ttc`.
     """
 
     net: Path | None = None
@@ -79,9 +86,15 @@ class DriveConfig:
     start_speed: float = 30.0
     max_duration: float = 1800.0
     log_dir: Path | None = None
+    window: str = "motion"
+    keep_right_ttc: float | None = None
 
     def __post_init__(self) -> None:
+        if self.window not in WINDOWS:
+            raise SimulationError(f"window must be one of {', '.join(WINDOWS)}. Got {self.window!r} instead.")
         ranges = (("start_speed", 0.0, 60.0), ("max_duration", 10.0, 36000.0))
+        if self.keep_right_ttc is not None and not 0.5 <= self.keep_right_ttc <= 120.0:
+            raise SimulationError(f"keep_right_ttc must be in [0.5, 120] s. Got {self.keep_right_ttc!r} instead.")
         check_closed_ranges("DriveConfig", self, ranges, SimulationError)
 
     def route(self) -> Route:
@@ -102,6 +115,19 @@ class DriveResult:
     events: list[dict[str, Any]]
     run: dict[str, Any]
     path: np.ndarray
+
+
+def _sustained(accel: np.ndarray, ids: list[str]) -> np.ndarray:
+    """The follower's acceleration averaged over FOLLOWER_AVERAGE steps of the same follower: R157's
+    3 m/s^2 is a braking a driver has to make, not SUMO's one-step spikes (a truck's -4 m/s^2 for
+    0.1 s, 0.4 m/s of speed, when its leader changes)."""
+    n = accel.size
+    out = accel.copy()
+    for i in range(n):
+        lo = max(i - FOLLOWER_AVERAGE + 1, 0)
+        same = [k for k in range(lo, i + 1) if ids[k] == ids[i]]
+        out[i] = float(np.mean(accel[same]))
+    return out
 
 
 def _longest_run(t: np.ndarray, flag: np.ndarray) -> float:
@@ -145,6 +171,7 @@ def drive(
             name=f"{route.net_path.name}:{route.edges[0]}->{route.edges[-1]}", road=route.road,
             speed_limit=route.speed_limit, duration=cfg.max_duration,
             ego=EgoSpec(lane=0, s=s0, speed=traffic.start_speed, cruise=route.speed_limit), traffic=(),
+            decider=DeciderConfig(keep_right_ttc=cfg.keep_right_ttc),
             source=str(route.net_path),
         )  # fmt: skip
         if isinstance(route.road.reference, PolylineLine):
@@ -153,9 +180,10 @@ def drive(
     tr = result.trace
     log = traffic.log.arrays()
     t_log = log["t"]
-    follower = np.nan_to_num(log["follower_accel"], nan=0.0)
+    follower = _sustained(np.nan_to_num(log["follower_accel"], nan=0.0), traffic.log.follower)
+    behind_shadow = _sustained(np.nan_to_num(log["shadow_follower_accel"], nan=0.0), traffic.log.shadow_follower)
     safety = monitor_run(result)
-    events, incomplete = lane_change_events(result, until=safety.control_lost_at)
+    events, incomplete = lane_change_events(result, until=safety.control_lost_at, window=cfg.window)
     t = tr["t"].to_numpy()
     own_ay = tr["a_y"].to_numpy() - tr["v"].to_numpy() ** 2 * route.road.reference.curvatures(tr["s"].to_numpy())
     rows: list[dict[str, Any]] = []
@@ -170,7 +198,13 @@ def drive(
         row["x"], row["y"] = float(tr["x"].iloc[i0]), float(tr["y"].iloc[i0])
         row["min_ttc"] = _window_min(t_log, log["ttc"], e.t_start, e.t_end)
         row["min_thw"] = _window_min(t_log, log["thw"], e.t_start, e.t_end)
-        row["follower_decel"] = max(0.0, -_window_min(t_log, follower, e.t_start, e.t_end + FOLLOWER_WINDOW))
+        # the braking of the vehicle behind in the target lane: behind the ego's shadow while its
+        # body reaches over the line, then right behind the ego, up to FOLLOWER_WINDOW after the end
+        in_target = np.minimum(
+            np.where(log["follower_lane"] == e.to_lane, follower, 0.0),
+            np.where(log["shadow_lane"] == e.to_lane, behind_shadow, 0.0),
+        )
+        row["follower_decel"] = max(0.0, -_window_min(t_log, in_target, e.t_start, e.t_end + FOLLOWER_WINDOW))
         rows.append(row)
     s = tr["s"].to_numpy()
     travel = float(t[-1] - t[0])
@@ -210,3 +244,20 @@ def drive(
         "wall_time": result.wall_time,
     }
     return DriveResult(rows, run, tr[["x", "y"]].to_numpy()[::step])
+
+
+def reference_drive(seed: int, config: DriveConfig | None = None) -> dict[str, Any]:
+    """SUMO's own car (LC2013, the ego's size, the limit as its desired speed) from the ego's start
+    to the route's end in the traffic of ``seed``: its lane changes per km, beside the decider's."""
+    cfg = config or DriveConfig()
+    route = cfg.route()
+    veh = SimConfig(model=cfg.model).vehicle_params
+    if isinstance(route.road.reference, PolylineLine):
+        route.road.reference.seek(START_STATION)
+    ref = SumoTraffic(route, veh, demand=cfg.demand, seed=seed).drive_reference(
+        speed=cfg.start_speed, min_start=START_STATION, max_duration=cfg.max_duration
+    )
+    return {
+        "seed": seed, "lane_changes": ref.lane_changes, "distance": ref.distance, "travel_time": ref.travel_time,
+        "changes_per_km": ref.changes_per_km, "start_s": ref.start_s,
+    }  # fmt: skip

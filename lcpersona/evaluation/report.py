@@ -69,6 +69,9 @@ def summary_table(ev: Evaluation) -> pd.DataFrame:
         for flag in SAFETY_COUNTS:  # runs kept from before the safety monitor have none
             row[flag] = int(runs[flag].sum()) if flag in runs else 0
         row["mean_speed"] = float(runs["mean_speed"].mean())
+        row["changes_per_km"] = (
+            len(e) / (float(runs["distance"].sum()) / 1000.0) if runs["distance"].sum() > 0 else math.nan
+        )
         row["travel_time"] = float(runs["travel_time"].mean())
         rows.append(row)
     return pd.DataFrame(rows)
@@ -142,6 +145,7 @@ def summary(ev: Evaluation, table: pd.DataFrame | None = None) -> dict[str, Any]
             "collisions": int(r["collisions"]),
             **{flag: int(r[flag]) for flag in SAFETY_COUNTS},
             "mean_speed": num(r["mean_speed"]),
+            "changes_per_km": num(r["changes_per_km"]),
         }
         for r in table.to_dict("records")
     ]
@@ -163,6 +167,7 @@ def summary(ev: Evaluation, table: pd.DataFrame | None = None) -> dict[str, Any]
         },
         "density": ev.config.demand.density,
         "traffic": traffic_summary(runs),
+        "reference": reference_summary(ev.reference),
         "vehicle": ev.config.model.value,
         "agreement": agree,
         "wall_time_mean_s": num(runs["wall_time"].mean()) if len(runs) else None,
@@ -187,13 +192,27 @@ def traffic_summary(runs: pd.DataFrame) -> dict[str, Any]:
     return out
 
 
+def reference_summary(refs: pd.DataFrame) -> dict[str, Any] | None:
+    """SUMO's own car on the same seeds: lane changes, distance, lane changes per km (None: not driven)."""
+    if refs.empty:
+        return None
+    km = float(refs["distance"].sum()) / 1000.0
+    return {
+        "model": "SUMO LC2013 (IDM, speed factor 1)",
+        "seeds": [int(s) for s in refs["seed"]],
+        "lane_changes": int(refs["lane_changes"].sum()),
+        "distance_km": round(km, 3),
+        "changes_per_km": round(int(refs["lane_changes"].sum()) / km, 4) if km > 0 else None,
+    }
+
+
 def table_markdown(table: pd.DataFrame) -> str:
     """The table in the paper's layout: style, level, T_LC, max|a_y|, E_ay (mean ± sd), events; then
     min TTC, collisions and the lane change's own max|a_y| and E_ay (the road curve's share removed)."""
     lines = [
         "| Style | Level | T_LC [s] ↓ | max\\|a_y\\| [m/s²] ↑ | E_ay ↑ | lane changes | min TTC [s] | collisions "
-        "| own max\\|a_y\\| | own E_ay | worst follower braking [m/s²] (R157: 3) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| own max\\|a_y\\| | own E_ay | worst follower braking [m/s²] (R157: 3) | changes/km |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
 
     def ms(r: Mapping[Any, Any], k: str, digits: int) -> str:
@@ -207,7 +226,8 @@ def table_markdown(table: pd.DataFrame) -> str:
         lines.append(
             f"| {r['style'].capitalize()} | {r['level']} | {ms(r, 'T_lc', 3)} | {ms(r, 'max_abs_ay', 3)} | "
             f"{ms(r, 'E_ay', 2)} | {r['n_lane_changes']} | {ttc} | {r['collisions']} | "
-            f"{ms(r, 'max_abs_ay_lc', 3)} | {ms(r, 'E_ay_lc', 2)} | {r['max_follower_decel']:.2f} |"
+            f"{ms(r, 'max_abs_ay_lc', 3)} | {ms(r, 'E_ay_lc', 2)} | {r['max_follower_decel']:.2f} | "
+            f"{r['changes_per_km']:.2f} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -18,7 +18,7 @@ import pandas as pd
 
 from lcpersona import __version__
 from lcpersona.errors import SimulationError
-from lcpersona.evaluation.drive import EVENT_EXTRAS, DriveConfig, drive
+from lcpersona.evaluation.drive import EVENT_EXTRAS, DriveConfig, drive, reference_drive
 from lcpersona.files import atomic_write_text
 from lcpersona.params import Level, Style, StyleParams, StyleTable
 from lcpersona.runners import TaskRunner
@@ -28,6 +28,12 @@ from lcpersona.sim.sumo_net import Route
 __all__ = ["Evaluation", "evaluate_table", "run_drive"]
 
 Payload = tuple[str, str, dict[str, float], int, DriveConfig]
+
+
+def run_reference(payload: tuple[int, DriveConfig]) -> dict[str, Any]:
+    """SUMO's reference car on one seed in a worker."""
+    seed, cfg = payload
+    return reference_drive(seed, cfg)
 
 
 def run_drive(payload: Payload) -> dict[str, Any]:
@@ -45,7 +51,8 @@ def run_drive(payload: Payload) -> dict[str, Any]:
 @dataclass(frozen=True, eq=False)
 class Evaluation:
     """Every drive's events and run summary (pandas), the ego paths by (style, level, seed), the
-    route, and the drives that kept failing (payload index -> error)."""
+    route, the drives that kept failing (payload index -> error), and SUMO's reference car per seed
+    (empty unless asked for)."""
 
     events: pd.DataFrame
     runs: pd.DataFrame
@@ -53,6 +60,7 @@ class Evaluation:
     route: Route
     config: DriveConfig
     pending: dict[int, str] = field(default_factory=dict)
+    reference: pd.DataFrame = field(default_factory=pd.DataFrame)
 
 
 #: events.parquet's columns: the drive's keys, the event's fields (lcpersona.sim.kpi), then drive.py's own
@@ -73,12 +81,14 @@ def evaluate_table(
     stall_timeout: float = 1800.0,
     progress: Callable[[int, int], None] | None = None,
     cache_dir: str | Path | None = None,
+    reference: bool = False,
 ) -> Evaluation:
     """Drive every (style, level) of ``table`` once per seed.
 
     With ``cache_dir`` every finished drive is kept there (one JSON file, written atomically, named
     by the drive and a hash of everything that determines it), and a drive already there is not
-    driven again: an interrupted evaluation resumes where it stopped."""
+    driven again: an interrupted evaluation resumes where it stopped. With ``reference``, SUMO's own
+    car also drives each seed (:func:`lcpersona.evaluation.drive.reference_drive`; not kept)."""
     cfg = config or DriveConfig()
     route = cfg.route()  # checks the network and the edges once, here, before any worker starts
     payloads: list[Payload] = [
@@ -129,7 +139,15 @@ def evaluate_table(
             progress(n, len(payloads))
     ev = _sorted(pd.DataFrame(events, columns=list(EVENT_COLUMNS)), ["style", "level", "seed", "event"])
     rn = _sorted(pd.DataFrame(runs), ["style", "level", "seed"])
-    return Evaluation(ev, rn, paths, route, cfg, dict(runner.outcome.pending))
+    refs = pd.DataFrame()
+    if reference:
+        ref_runner: TaskRunner[tuple[int, DriveConfig], dict[str, Any]] = TaskRunner(
+            run_reference, workers=max(min(workers, len(seeds)), 1), executor=executor, scheduler=scheduler,
+            stall_timeout=stall_timeout,
+        )  # fmt: skip
+        refs = pd.DataFrame([out for _, out in ref_runner.run([(int(s), cfg) for s in seeds])])
+        refs = refs.sort_values("seed").reset_index(drop=True) if len(refs) else refs
+    return Evaluation(ev, rn, paths, route, cfg, dict(runner.outcome.pending), refs)
 
 
 def _drive_key(payload: Payload, net_digest: str) -> str:
@@ -139,7 +157,8 @@ def _drive_key(payload: Payload, net_digest: str) -> str:
     spec = {
         "values": values, "seed": seed, "net": net_digest, "start": cfg.start_edge, "end": cfg.end_edge,
         "demand": dataclasses.asdict(cfg.demand), "model": cfg.model.value, "start_speed": cfg.start_speed,
-        "max_duration": cfg.max_duration, "version": __version__,
+        "max_duration": cfg.max_duration, "window": cfg.window,
+        "keep_right_ttc": cfg.keep_right_ttc, "version": __version__,
     }  # fmt: skip
     return hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
 

@@ -75,15 +75,17 @@ class LaneChangeDecider:
         tracked = {name: t - t0 for name, t0 in self.first_seen.items()}
         return admit(s, v, self.ego_length, others, lo, hi, tracked=tracked, elapsed=elapsed)
 
-    def _blocked(self, lane: int, s: float, v: float, others: list[VehicleSnapshot]) -> bool:
-        """A slower vehicle ahead in ``lane`` that the car reaches within ``trigger_ttc``, or that it
-        already queues behind (within QUEUE_GAP, e.g. stopped behind a broken-down car)."""
+    def _blocked(self, lane: int, s: float, v: float, others: list[VehicleSnapshot], ttc: float | None = None) -> bool:
+        """A slower vehicle ahead in ``lane`` that the car reaches within ``ttc`` (default
+        ``trigger_ttc``), or that it already queues behind (within QUEUE_GAP, e.g. stopped behind a
+        broken-down car)."""
+        horizon = self.config.trigger_ttc if ttc is None else ttc
         lo, hi = self.road.lane_bounds(lane)
         for o in others:
             if lo <= o.l < hi and o.s > s and o.v < self.cruise - 0.5:
                 gap = o.s - s - (o.length + self.ego_length) / 2
                 closing = max(v - o.v, 1e-3)
-                if gap / closing < self.config.trigger_ttc or gap < QUEUE_GAP:
+                if gap / closing < horizon or gap < QUEUE_GAP:
                     return True
         return False
 
@@ -125,7 +127,7 @@ class LaneChangeDecider:
             if (
                 self.target is None
                 and road.has_lane(right)
-                and not self._blocked(right, s, v, others)
+                and not self._blocked(right, s, v, others, self.config.keep_right_ttc)
                 and self._admit(right, s, v, others, t, 0.0).ok
             ):
                 self.target = right

@@ -1,9 +1,18 @@
 """Lane-change events, per-event KPIs, run validity.
 
 Event convention (ours; no standard exists): an event is a crossing of a lane boundary by the
-ego's reference point. It starts at the last instant before the crossing where the ego is within
-eps = 0.1 m of the origin-lane centre and ends at the first instant after it where it is within
-eps of the target-lane centre. E_q = integral of q(t)^2 over [t_start, t_end] (trapezoid rule).
+ego's reference point. Two windows (``window``):
+
+- ``"centre"`` (the default here, the dataset's): from the last instant before the crossing where
+  the ego is within eps = 0.1 m of the origin-lane centre to the first instant after it where it is
+  within eps of the target-lane centre;
+- ``"motion"`` (the system-level evaluation's, the paper's Fig. 2 reading: the manoeuvre from the
+  start of the lateral motion to its end): from the last instant before the crossing where the
+  lateral speed |dl/dt| is at most MOTION_SPEED to the first instant after it, in the target lane,
+  where it is again. The centre window starts and ends while the car still moves sideways (at
+  0.2-1 m/s), so it leaves out part of the manoeuvre's acceleration: docs/evaluation.md measures how much.
+
+E_q = integral of q(t)^2 over [t_start, t_end] (trapezoid rule).
 """
 
 from __future__ import annotations
@@ -17,9 +26,21 @@ import numpy.typing as npt
 from lcpersona.safety.monitor import MAX_SIDESLIP, SafetyReport, monitor_run
 from lcpersona.sim.simulation import SimResult
 
-__all__ = ["EPS", "KPI_NAMES", "MAX_STABLE_SIDESLIP", "LaneChangeEvent", "RunReport", "evaluate", "lane_change_events"]
+__all__ = [
+    "EPS",
+    "KPI_NAMES",
+    "MAX_STABLE_SIDESLIP",
+    "MOTION_SPEED",
+    "WINDOWS",
+    "LaneChangeEvent",
+    "RunReport",
+    "evaluate",
+    "lane_change_events",
+]
 
 EPS = 0.1  # [m]
+MOTION_SPEED = 0.05  # [m/s] the lateral speed under which the "motion" window's car is not moving sideways
+WINDOWS = ("centre", "motion")
 #: Sideslip beyond which a run leaves the stable region [rad] (the safety monitor's).
 MAX_STABLE_SIDESLIP = MAX_SIDESLIP
 #: Per-event KPIs, in the order of the paper's clustering features.
@@ -79,10 +100,13 @@ def _integral(t: FloatArray, q: FloatArray) -> float:
 
 
 def lane_change_events(
-    result: SimResult, eps: float = EPS, *, until: float = math.inf
+    result: SimResult, eps: float = EPS, *, until: float = math.inf, window: str = "centre"
 ) -> tuple[list[LaneChangeEvent], int]:
-    """The completed events and the number of incomplete ones (a crossing without a start or end).
-    Only the trace before ``until`` [s] counts (after a loss of control nothing is a lane change)."""
+    """The completed events and the number of incomplete ones (a crossing without a start or end),
+    cut by ``window`` (see the module docstring). Only the trace before ``until`` [s] counts (after a
+    loss of control nothing is a lane change)."""
+    if window not in WINDOWS:
+        raise ValueError(f"window must be one of {', '.join(WINDOWS)}. Got {window!r} instead.")
     tr = result.trace
     if math.isfinite(until):
         tr = tr[tr["t"] < until]
@@ -91,14 +115,19 @@ def lane_change_events(
     w = result.scenario.road.lane_width
     lane_pos = np.floor(l / w + 0.5).astype(int)
     crossings = np.flatnonzero(np.diff(lane_pos) != 0)
+    still = np.abs(np.gradient(l, t)) <= MOTION_SPEED if window == "motion" and t.size > 1 else None
     events: list[LaneChangeEvent] = []
     incomplete = 0
     prev_end = 0
     for n, c in enumerate(crossings):
         a, b = int(lane_pos[c]), int(lane_pos[c + 1])
-        near_a = np.flatnonzero(np.abs(l[prev_end : c + 1] - a * w) < eps)
         nxt = int(crossings[n + 1]) + 1 if n + 1 < len(crossings) else len(l)
-        near_b = np.flatnonzero(np.abs(l[c + 1 : nxt] - b * w) < eps)
+        if still is None:
+            near_a = np.flatnonzero(np.abs(l[prev_end : c + 1] - a * w) < eps)
+            near_b = np.flatnonzero(np.abs(l[c + 1 : nxt] - b * w) < eps)
+        else:
+            near_a = np.flatnonzero(still[prev_end : c + 1])
+            near_b = np.flatnonzero(still[c + 1 : nxt] & (lane_pos[c + 1 : nxt] == b))
         if near_a.size == 0 or near_b.size == 0:
             incomplete += 1
             continue

@@ -12,7 +12,7 @@ Layout (units in brackets)::
                change_lane: int, change_at: [s], change_duration: [s],   # optional
                driver: scripted | reactive}]                            # optional (scripted)
     decider: {trigger_ttc: [s], freeze_after_change: [s], freeze_after_abort: [s],
-              finish_tolerance: [m]}   # optional
+              finish_tolerance: [m], keep_right_ttc: [s]}   # optional
 
 A traffic vehicle is placed at ``s`` (its centre, relative to the ego's start) or at
 ``spacing`` x d ahead of the ego. With ``change_lane`` it moves to that lane at ``change_at``
@@ -64,12 +64,16 @@ class DeciderConfig:
         freeze_after_change: no new change for this long after a finished one [s] (Apollo: 3).
         freeze_after_abort: no new change for this long after a failed one [s] (Apollo: 1).
         finish_tolerance: a change is finished when the car is this close to the target-lane centre [m].
+        keep_right_ttc: return to the right lane only if no slower car there would be reached within
+            this [s] (None: ``trigger_ttc``; a longer one keeps left through a column, like drivers
+            who return only for a longer free stretch).
     """
 
     trigger_ttc: float = 8.0
     freeze_after_change: float = 3.0
     freeze_after_abort: float = 1.0
     finish_tolerance: float = 0.3
+    keep_right_ttc: float | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -237,7 +241,7 @@ def _parse(raw: Any, source: str) -> Scenario:
     _check_overlaps(ego, traffic, road, source)
     dec_d = _keys(
         top.get("decider", {}),
-        {"trigger_ttc", "freeze_after_change", "freeze_after_abort", "finish_tolerance"},
+        {"trigger_ttc", "freeze_after_change", "freeze_after_abort", "finish_tolerance", "keep_right_ttc"},
         "decider",
         source,
     )
@@ -246,6 +250,11 @@ def _parse(raw: Any, source: str) -> Scenario:
         freeze_after_change=_num(dec_d, "freeze_after_change", "decider", source, lo=0.0, hi=60.0, default=3.0),
         freeze_after_abort=_num(dec_d, "freeze_after_abort", "decider", source, lo=0.0, hi=60.0, default=1.0),
         finish_tolerance=_num(dec_d, "finish_tolerance", "decider", source, lo=0.01, hi=2.0, default=0.3),
+        keep_right_ttc=(
+            _num(dec_d, "keep_right_ttc", "decider", source, lo=0.5, hi=120.0, default=8.0)
+            if "keep_right_ttc" in dec_d
+            else None
+        ),
     )
     return Scenario(
         name=str(top.get("name", Path(source).stem)),

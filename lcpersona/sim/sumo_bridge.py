@@ -44,11 +44,13 @@ from lcpersona.sim.traffic import MIN_DL, PERCEPTION_BEHIND, PERCEPTION_RADIUS, 
 from lcpersona.validation import check_closed_ranges
 from lcpersona.vehicle import VehicleParams
 
-__all__ = ["EGO_ID", "SumoTraffic", "TrafficCounts", "TrafficDemand", "load_libsumo"]
+__all__ = ["EGO_ID", "REFERENCE_ID", "ReferenceDrive", "SumoTraffic", "TrafficCounts", "TrafficDemand", "load_libsumo"]
 
 FloatArray = npt.NDArray[np.float64]
 EGO_ID = "ego"
+REFERENCE_ID = "reference"  # SUMO's own car driving the ego's route (SumoTraffic.drive_reference)
 SHADOW_ID = "ego.shadow"  # the ego's shadow in the lane its body reaches into (see SumoTraffic._place_shadow)
+NO_LANE = -99  # SafetyLog's lane of no vehicle
 SHADOW_OVERLAP = 0.1  # [m] the ego's body reaches this far over a lane line before its shadow appears
 SUMO_STEP = 0.1  # [s] SUMO's step: the planning period
 LATERAL_REACH = 8.0  # [m] beyond the road edges a vehicle is on another road
@@ -123,7 +125,13 @@ def _vtypes(ego: VehicleParams, sd: float) -> str:
         f'  <vType id="ego" vClass="passenger" length="{ego.length:g}" width="{ego.width:g}" minGap="0" '
         'speedFactor="1" speedDev="0" maxSpeed="70" accel="4" decel="6" emergencyDecel="9" color="1,0,0"/>'
     )
-    return f'{car}\n{trucks}\n  <vTypeDistribution id="truck" vTypes="{dist}"/>\n{ego_type}'
+    # SUMO's reference car: a SUMO driver (the cars' IDM and LC2013) in the ego's body at the limit
+    reference = (
+        f'  <vType id="reference" vClass="passenger" carFollowModel="IDM" length="{ego.length:g}" '
+        f'width="{ego.width:g}" minGap="{CAR_MIN_GAP:g}" accel="2.6" decel="4.5" emergencyDecel="9.0" tau="1.2" '
+        'delta="4" speedFactor="1" speedDev="0" lcKeepRight="1.0" lcSpeedGain="1.0" color="0,0,1"/>'
+    )
+    return f'{car}\n{trucks}\n  <vTypeDistribution id="truck" vTypes="{dist}"/>\n{ego_type}\n{reference}'
 
 
 def _routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehicleParams) -> str:
@@ -189,7 +197,7 @@ def _routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehiclePara
         for k in range(len(route.off_ramps)):
             flows.append((f"off{k}.{kind}", f"off{k}", q_exit * share))
     for fid, rid, rate in flows:
-        depart_lane = '"0"' if fid.endswith("truck") else '"random"'
+        depart_lane = '"0"' if fid.endswith("truck") else '"free"'
         # a flow emits at most one vehicle a second: split the rate
         parts = max(math.ceil(rate / 0.9), 1)
         for p in range(parts):
@@ -243,12 +251,28 @@ def _stderr_to_log() -> Iterator[None]:
         os.close(null)
 
 
+@dataclass(frozen=True)
+class ReferenceDrive:
+    """SUMO's own car on the ego's route and traffic: lane changes between through lanes, distance
+    [m] and time [s] from its start (``start_s``, the ego's start station) to the route's end."""
+
+    lane_changes: int
+    distance: float
+    travel_time: float
+    start_s: float
+
+    @property
+    def changes_per_km(self) -> float:
+        return self.lane_changes / (self.distance / 1000.0) if self.distance > 0 else math.nan
+
+
 @dataclass
 class SafetyLog:
     """Per SUMO step: time [s] (from the ego's start), gap to the vehicle ahead [m] (bumper to
-    bumper, inf: none), time to collision [s] (inf: not closing), time headway [s], and the
-    acceleration of the vehicle right behind the ego (footprints overlapping laterally, or in the lane
-    its body reaches into) [m/s^2] (nan: none) and its id ("": none)."""
+    bumper, inf: none), time to collision [s] (inf: not closing), time headway [s]; the vehicle
+    right behind the ego (footprints overlapping laterally): its acceleration [m/s^2] (nan: none),
+    id ("": none) and lane (NO_LANE: none); the lane of the ego's shadow (NO_LANE: none) and the
+    vehicle right behind the shadow in it: its acceleration and id."""
 
     t: list[float] = field(default_factory=list)
     gap: list[float] = field(default_factory=list)
@@ -256,9 +280,14 @@ class SafetyLog:
     thw: list[float] = field(default_factory=list)
     follower_accel: list[float] = field(default_factory=list)
     follower: list[str] = field(default_factory=list)
+    follower_lane: list[int] = field(default_factory=list)
+    shadow_lane: list[int] = field(default_factory=list)
+    shadow_follower_accel: list[float] = field(default_factory=list)
+    shadow_follower: list[str] = field(default_factory=list)
 
     def arrays(self) -> dict[str, FloatArray]:
-        return {k: np.asarray(getattr(self, k), dtype=np.float64) for k in ("t", "gap", "ttc", "thw", "follower_accel")}
+        keys = ("t", "gap", "ttc", "thw", "follower_accel", "follower_lane", "shadow_lane", "shadow_follower_accel")
+        return {k: np.asarray(getattr(self, k), dtype=np.float64) for k in keys}
 
 
 class SumoTraffic:
@@ -320,6 +349,42 @@ class SumoTraffic:
         first station past ``min_start`` with ``clearance`` metres free ahead and behind (in denser
         traffic: see ``_free_station``, which may lower the speed to :attr:`start_speed`); return
         that station (rear axle) [m]."""
+        self._launch()
+        tc = self._tc
+        try:
+            s0, speed = self._free_station(min_start, clearance, speed)
+            self.start_speed = speed
+            x, y = self.ref.to_xy(s0 + self.center_offset, self.road.lane_center(self.ego_lane))
+            yaw = self.ref.heading(s0)
+            fx, fy = x + (self.ego.length / 2) * math.cos(yaw), y + (self.ego.length / 2) * math.sin(yaw)
+            # inserted standing (SUMO refuses a departure speed above the limit), then given its speed
+            tc.vehicle.add(EGO_ID, "r0", typeID="ego", depart="now", departSpeed="0")
+            tc.vehicle.setSpeedMode(EGO_ID, 0)
+            tc.vehicle.setLaneChangeMode(EGO_ID, 0)
+            tc.vehicle.moveToXY(EGO_ID, "", -1, fx, fy, _sumo_angle(yaw), keepRoute=2)
+            self._t0 = float(tc.simulation.getTime())
+            self._sumo_step()
+            if EGO_ID not in tc.vehicle.getIDList():
+                raise TrafficError("SUMO did not insert the ego vehicle.")
+            tc.vehicle.setPreviousSpeed(EGO_ID, max(speed, 0.0), 0.0)
+            c = tc.constants
+            tc.vehicle.subscribeContext(
+                EGO_ID, c.CMD_GET_VEHICLE_VARIABLE, PERCEPTION_RADIUS,
+                [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LENGTH, c.VAR_WIDTH, c.VAR_ACCELERATION,
+                 c.VAR_LANE_ID],
+            )  # fmt: skip
+            self._perceive(s0)
+        except TrafficError:
+            self.close()
+            raise
+        except Exception as exc:
+            self.close()
+            raise TrafficError(f"SUMO failed while starting the drive: {_first_line(exc)}") from None
+        return s0
+
+    def _launch(self) -> None:
+        """Start SUMO on the demand, warm up, and check the density (the part of a start shared by
+        the ego's drive and SUMO's reference car)."""
         tc = load_libsumo()
         if tc.simulation.isLoaded():
             raise TrafficError("a SUMO simulation is already running in this process (one per process).")
@@ -353,35 +418,49 @@ class SumoTraffic:
             for _ in range(max(steps, 1)):  # one step at least: the fill is inserted in SUMO's first step
                 self._sumo_step()
             self._check_density()
-            s0, speed = self._free_station(min_start, clearance, speed)
-            self.start_speed = speed
-            x, y = self.ref.to_xy(s0 + self.center_offset, self.road.lane_center(self.ego_lane))
-            yaw = self.ref.heading(s0)
-            fx, fy = x + (self.ego.length / 2) * math.cos(yaw), y + (self.ego.length / 2) * math.sin(yaw)
-            # inserted standing (SUMO refuses a departure speed above the limit), then given its speed
-            tc.vehicle.add(EGO_ID, "r0", typeID="ego", depart="now", departSpeed="0")
-            tc.vehicle.setSpeedMode(EGO_ID, 0)
-            tc.vehicle.setLaneChangeMode(EGO_ID, 0)
-            tc.vehicle.moveToXY(EGO_ID, "", -1, fx, fy, _sumo_angle(yaw), keepRoute=2)
-            self._t0 = float(tc.simulation.getTime())
-            self._sumo_step()
-            if EGO_ID not in tc.vehicle.getIDList():
-                raise TrafficError("SUMO did not insert the ego vehicle.")
-            tc.vehicle.setPreviousSpeed(EGO_ID, max(speed, 0.0), 0.0)
-            c = tc.constants
-            tc.vehicle.subscribeContext(
-                EGO_ID, c.CMD_GET_VEHICLE_VARIABLE, PERCEPTION_RADIUS,
-                [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LENGTH, c.VAR_WIDTH, c.VAR_ACCELERATION,
-                 c.VAR_LANE_ID],
-            )  # fmt: skip
-            self._perceive(s0)
         except TrafficError:
             self.close()
             raise
         except Exception as exc:
             self.close()
             raise TrafficError(f"SUMO failed while starting the drive: {_first_line(exc)}") from None
-        return s0
+
+    def drive_reference(
+        self, *, speed: float, min_start: float = 50.0, clearance: float = 40.0, max_duration: float = 1800.0
+    ) -> ReferenceDrive:
+        """SUMO's own car instead of the ego: the same traffic (seed, demand, warm-up), a SUMO car of
+        the ego's size, desired speed the limit (speed factor 1) and SUMO's LC2013 lane changes,
+        inserted where the ego would start, driven to the route's end. Its lane changes between
+        through lanes are counted (a reference for the decider's)."""
+        self._launch()
+        tc = self._tc
+        try:
+            s0, speed = self._free_station(min_start, clearance, speed)
+            x, y = self.ref.to_xy(s0 + self.center_offset, self.road.lane_center(self.ego_lane))
+            yaw = self.ref.heading(s0)
+            fx, fy = x + (self.ego.length / 2) * math.cos(yaw), y + (self.ego.length / 2) * math.sin(yaw)
+            tc.vehicle.add(REFERENCE_ID, "r0", typeID="reference", depart="now", departSpeed="0")
+            tc.vehicle.moveToXY(REFERENCE_ID, "", -1, fx, fy, _sumo_angle(yaw), keepRoute=2)
+            self._sumo_step()
+            tc.vehicle.setPreviousSpeed(REFERENCE_ID, max(speed, 0.0), 0.0)
+            t0 = float(tc.simulation.getTime())
+            lane: int | None = None
+            changes, distance = 0, 0.0
+            while REFERENCE_ID in tc.vehicle.getIDList() and tc.simulation.getTime() - t0 < max_duration:
+                k = self.route.lane_index.get(tc.vehicle.getLaneID(REFERENCE_ID))
+                if k is not None and k >= 0:
+                    changes += int(lane is not None and k != lane)
+                    lane = k
+                distance = float(tc.vehicle.getDistance(REFERENCE_ID))
+                self._sumo_step()
+            return ReferenceDrive(
+                lane_changes=changes, distance=distance, travel_time=float(tc.simulation.getTime()) - t0,
+                start_s=s0,
+            )  # fmt: skip
+        except Exception as exc:
+            raise TrafficError(f"SUMO failed while driving its reference car: {_first_line(exc)}") from None
+        finally:
+            self.close()
 
     def close(self) -> None:
         if self._tc is not None:
@@ -635,26 +714,30 @@ class SumoTraffic:
         es = ego.s + self.center_offset
         half_w = self.ego.width / 2
         lead_gap, lead_dv = math.inf, 0.0
-        foll_gap, foll_acc, foll_id = math.inf, math.nan, ""
+        foll: tuple[float, float, str, int] = (math.inf, math.nan, "", NO_LANE)  # gap, accel, id, lane
+        back: tuple[float, float, str] = (math.inf, math.nan, "")  # behind the shadow: gap, accel, id
         shadow = self.road.lane_bounds(self._shadow_lane) if self._shadow_lane is not None else None
         for o in self._snaps:
-            overlaps = abs(o.l - ego.l) < half_w + o.width / 2
-            # behind, the follower is also the one in the lane the ego's body reaches into (its shadow's)
-            in_shadow = shadow is not None and shadow[0] <= o.l < shadow[1]
-            if not overlaps and not (in_shadow and o.s < es):
-                continue
             gap = abs(o.s - es) - (o.length + self.ego.length) / 2
+            if shadow is not None and o.s < es and shadow[0] <= o.l < shadow[1] and gap < back[0]:
+                back = (gap, self._accel.get(o.name, math.nan), o.name)
+            if abs(o.l - ego.l) >= half_w + o.width / 2:
+                continue
             if o.s >= es and gap < lead_gap:
                 lead_gap, lead_dv = gap, ego.v - o.v
-            elif o.s < es and gap < foll_gap:
-                foll_gap, foll_acc, foll_id = gap, self._accel.get(o.name, math.nan), o.name
+            elif o.s < es and gap < foll[0]:
+                foll = (gap, self._accel.get(o.name, math.nan), o.name, self.road.lane_of(o.l))
         log = self.log
         log.t.append(ego.t)
         log.gap.append(lead_gap)
         log.ttc.append(max(lead_gap, 0.0) / lead_dv if lead_dv > 1e-3 and math.isfinite(lead_gap) else math.inf)
         log.thw.append(max(lead_gap, 0.0) / ego.v if ego.v > 1.0 and math.isfinite(lead_gap) else math.inf)
-        log.follower_accel.append(foll_acc)
-        log.follower.append(foll_id)
+        log.follower_accel.append(foll[1])
+        log.follower.append(foll[2])
+        log.follower_lane.append(foll[3])
+        log.shadow_lane.append(self._shadow_lane if self._shadow_lane is not None else NO_LANE)
+        log.shadow_follower_accel.append(back[1])
+        log.shadow_follower.append(back[2])
 
 
 def _wrap(angle: float) -> float:

@@ -45,6 +45,8 @@ __all__ = [
     "load_description",
     "load_route",
     "netconvert_binary",
+    "resolve_network",
+    "shipped_networks",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -306,6 +308,26 @@ def build_network(desc: MotorwayDescription | str | Path, out: str | Path) -> Pa
 def default_network() -> Path:
     """The shipped default motorway network (built from ``motorway.yaml``)."""
     return Path(str(resources.files("lcpersona") / "data" / "roads" / DEFAULT_NETWORK))
+
+
+def shipped_networks() -> dict[str, Path]:
+    """The networks shipped with lcpersona by name (``motorway``, ``three_lane``, ``lane_drop``),
+    each built by netconvert from the description of the same name next to it."""
+    roads = default_network().parent
+    return {p.name.removesuffix(".net.xml"): p for p in sorted(roads.glob("*.net.xml"))}
+
+
+def resolve_network(name: str) -> Path:
+    """A shipped network's name, or a path to any SUMO network (a bare name that is neither is refused)."""
+    shipped = shipped_networks()
+    if name in shipped:
+        return shipped[name]
+    path = Path(name)
+    if not path.exists() and path.suffix == "" and len(path.parts) == 1:
+        raise NetworkError(
+            f"no network '{name}': give a .net.xml path or one of the shipped ones: {', '.join(shipped)}."
+        )
+    return path
 
 
 # ----------------------------------------------------------------------------------------- reading

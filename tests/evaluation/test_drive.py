@@ -11,15 +11,18 @@ from lcpersona.errors import TrafficError
 from lcpersona.evaluation.drive import DriveConfig, drive
 from lcpersona.params import PAPER_TABLE
 from lcpersona.sim.sumo_bridge import SumoTraffic, TrafficDemand, load_libsumo
-from lcpersona.sim.sumo_net import load_route
+from lcpersona.sim.sumo_net import load_route, netconvert_binary, shipped_networks
 from lcpersona.sim.traffic import EgoPose
 from lcpersona.vehicle import DEFAULT_VEHICLE
+from tests.evaluation.random_motorway import random_motorway
 
 pytestmark = pytest.mark.slow
 
 
 def test_a_short_route_end_to_end(small_net: Path) -> None:
-    res = drive(PAPER_TABLE[("normal", "L2")], 1, DriveConfig(net=small_net))
+    # density 6: at 12 this seed's traffic holds the ego behind a 79 km/h car for the whole 2 km,
+    # every gap in the faster left lane refused by R157's follower model (docs/evaluation.md)
+    res = drive(PAPER_TABLE[("normal", "L2")], 1, DriveConfig(net=small_net, demand=TrafficDemand(density=6.0)))
     run = res.run
     assert run["reached_end"]
     assert run["collisions"] == 0 and run["sumo_collisions"] == 0
@@ -81,7 +84,12 @@ def test_a_sumo_follower_brakes_when_the_ego_cuts_in(small_net: Path) -> None:
                 accel.append(tc.vehicle.getAcceleration("follower"))
             decel[cut_in] = -min(accel[6:])
             if cut_in:
-                assert np.nanmin(traffic.log.arrays()["follower_accel"]) == pytest.approx(min(accel), abs=1e-9)
+                # the car is logged behind the ego's shadow while the body reaches over the line, then
+                # right behind the ego: its braking is in one or the other
+                log = traffic.log.arrays()
+                logged = np.fmin(log["follower_accel"], log["shadow_follower_accel"])
+                assert np.nanmin(logged) == pytest.approx(min(accel), abs=1e-9)
+                assert set(traffic.log.shadow_follower) == {"", "follower"}
     assert decel[False] < 0.1
     assert decel[True] > 1.0
 
@@ -113,3 +121,32 @@ def test_a_second_simulation_in_one_process_is_refused(small_net: Path) -> None:
         second = SumoTraffic(route, DEFAULT_VEHICLE)
         with pytest.raises(TrafficError, match="already running in this process"):
             second.start(speed=20.0)
+
+
+@pytest.mark.parametrize(
+    ("network", "preset"),
+    [("three_lane", ("aggressive", "L1")), ("three_lane", ("conservative", "L3")),
+     ("lane_drop", ("aggressive", "L1")), ("lane_drop", ("conservative", "L3"))],
+)  # fmt: skip
+def test_the_shipped_networks_are_driven_end_to_end_without_a_violation(network: str, preset: tuple[str, str]) -> None:
+    run = drive(PAPER_TABLE[preset], 1, DriveConfig(net=shipped_networks()[network])).run
+    assert run["reached_end"]
+    assert run["collisions"] == run["sumo_collisions"] == 0
+    assert run["offroad"] == run["loss_of_control"] == run["r79_violations"] == 0
+    assert run["follower_decel_over_3"] == 0
+    assert run["n_lane_changes"] >= 3
+    assert run["longest_standstill"] <= 10.0
+    assert run["density_at_start"] == pytest.approx(12.0, rel=0.15)
+    assert run["teleports"] == 0
+
+
+def test_an_unseen_random_motorway_is_driven_end_to_end(tmp_path: Path) -> None:
+    """A motorway from the seeded generator (written apart from lcpersona's builder, not tuned on):
+    a direct-merge on-ramp and an acceleration-lane one on 3.3 km of two lanes."""
+    net, start, end = random_motorway(3, tmp_path, netconvert_binary())
+    run = drive(PAPER_TABLE[("normal", "L2")], 1, DriveConfig(net=net, start_edge=start, end_edge=end)).run
+    assert run["reached_end"]
+    assert run["collisions"] == run["sumo_collisions"] == 0
+    assert run["offroad"] == run["loss_of_control"] == run["r79_violations"] == 0
+    assert run["n_lane_changes"] >= 3
+    assert run["longest_standstill"] <= 10.0

@@ -77,6 +77,13 @@ def test_an_unseen_network_writes_every_output(unseen_net: Path, tmp_path: Path)
         (["--density", "80"], "--density"),
         (["--seeds", "0"], "--seeds"),
         (["--table", "{bad}"], "bad.xml"),
+        (["--window", "wide"], "window must be one of centre, motion. Got 'wide' instead."),
+        (["--keep-right-ttc", "200"], "--keep-right-ttc"),
+        (
+            ["--net", "three_lanes"],
+            "no network 'three_lanes': give a .net.xml path or one of the shipped ones: lane_drop, motorway, "
+            "three_lane.",
+        ),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(

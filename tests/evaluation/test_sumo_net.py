@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 
 from lcpersona.errors import NetworkError
-from lcpersona.sim.sumo_net import build_network, default_network, load_description, load_route, parse_description
+from lcpersona.sim.sumo_net import (
+    build_network,
+    default_network,
+    load_description,
+    load_route,
+    parse_description,
+    resolve_network,
+    shipped_networks,
+)
 from tests.evaluation.conftest import SMALL
 
 
@@ -30,16 +38,46 @@ def test_the_default_route_is_the_motorway_the_issue_asks_for() -> None:
         assert route.road.reference.to_sl(x, y)[1] == pytest.approx(3.75, abs=1e-3)
 
 
-def test_the_shipped_network_is_what_netconvert_builds_from_the_description(tmp_path: Path) -> None:
-    desc = Path(default_network()).with_name("motorway.yaml")
-    rebuilt = load_route(build_network(load_description(desc), tmp_path / "m.net.xml"))
-    shipped = load_route(default_network())
+@pytest.mark.parametrize("name", ["motorway", "three_lane", "lane_drop"])
+def test_each_shipped_network_is_what_netconvert_builds_from_its_description(tmp_path: Path, name: str) -> None:
+    net = shipped_networks()[name]
+    rebuilt = load_route(build_network(load_description(net.with_name(f"{name}.yaml")), tmp_path / "m.net.xml"))
+    shipped = load_route(net)
     assert rebuilt.edges == shipped.edges
     assert rebuilt.n_lanes == shipped.n_lanes
     assert rebuilt.length == pytest.approx(shipped.length, abs=0.5)
     assert len(rebuilt.lane_shapes) == len(shipped.lane_shapes)
     for a, b in zip(rebuilt.lane_shapes, shipped.lane_shapes, strict=True):
         assert np.allclose(a, b, atol=0.02)
+
+
+def test_the_three_lane_and_lane_drop_networks_are_what_they_say() -> None:
+    three = load_route(shipped_networks()["three_lane"])
+    assert three.road.n_lanes == 3 and three.road.lane_width == pytest.approx(3.5)
+    assert len(three.on_ramps) == 2 and len(three.off_ramps) == 1
+    assert three.speed_limit == pytest.approx(120 / 3.6, abs=0.01)
+    drop = load_route(shipped_networks()["lane_drop"])
+    assert drop.road.n_lanes == 2
+    # three lanes from the start, the right one ending after 1.6 km: an extra lane with no successor
+    assert drop.n_lanes[0] == 3 and drop.edge_starts[1] == pytest.approx(1600.0, abs=30.0)
+    first_extra = f"{drop.edges[0]}_0"
+    assert drop.lane_index[first_extra] == -1
+    assert not any(k.startswith(":") and v == -1 for k, v in drop.lane_index.items() if "main0" in k)
+    assert resolve_network("lane_drop") == shipped_networks()["lane_drop"]
+    assert resolve_network("x/y.net.xml") == Path("x/y.net.xml")
+    with pytest.raises(NetworkError, match="no network 'lanedrop': give a .net.xml path or one of the shipped"):
+        resolve_network("lanedrop")
+
+
+def test_route_lanes_are_mapped_by_sumo_lane_id() -> None:
+    route = load_route(default_network())
+    # the acceleration lane of the first on-ramp is lane -1, the through lanes 0 and 1
+    assert [route.lane_index[f"main1_{k}"] for k in range(3)] == [-1, 0, 1]
+    assert [route.lane_index[f"main0_{k}"] for k in range(2)] == [0, 1]
+    # the ramps and the junction lanes towards an exit are off the route; onto the route are neither
+    assert {"entryramp0_0", "exitramp1_0"} <= route.off_route
+    assert all(not lane.startswith("main") for lane in route.off_route if not lane.startswith(":"))
+    assert not (set(route.lane_index) & route.off_route)
 
 
 def test_a_route_between_two_edges_and_its_lanes(small_net: Path) -> None:

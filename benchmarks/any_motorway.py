@@ -1,0 +1,97 @@
+"""The evaluation off its home ground: all 9 presets of a style table on every shipped network and on
+seeded random motorways (``tests/evaluation/random_motorway.py``, written apart from lcpersona's
+builder and not tuned on), at one or more densities. Per network and density it prints what the
+issue asks of any motorway: drives completed, collisions, off-road, loss of control, the fewest lane
+changes in a drive, the longest standstill, the worst follower braking (R157's limit is 3 m/s^2),
+the realised density against the request, dropped vehicles, emergency brakings, and the decider's
+lane changes per km beside SUMO's own car's on the same seeds.
+
+    python benchmarks/any_motorway.py [--random 0,1,2,3,4] [--density 12] [--seeds 1] [--workers 2] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from lcpersona.evaluation.drive import DriveConfig
+from lcpersona.evaluation.report import summary
+from lcpersona.evaluation.runner import evaluate_table
+from lcpersona.params import PAPER_TABLE
+from lcpersona.sim.sumo_bridge import TrafficDemand
+from lcpersona.sim.sumo_net import netconvert_binary, shipped_networks
+from tests.evaluation.random_motorway import random_motorway
+
+
+def measure(name: str, cfg: DriveConfig, seeds: list[int], workers: int) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    ev = evaluate_table(PAPER_TABLE, seeds=seeds, config=cfg, workers=workers, reference=True)
+    res = summary(ev)
+    runs = ev.runs
+    tr = res["traffic"]
+    return {
+        "network": name,
+        "density": cfg.demand.density,
+        "route_km": round(ev.route.length / 1000.0, 2),
+        "lanes": ev.route.road.n_lanes,
+        "drives": len(runs),
+        "failed": len(ev.pending),
+        "reached_end": int(runs["reached_end"].sum()),
+        "collisions": int(runs["collisions"].sum()),
+        "offroad": int(runs["offroad"].sum()),
+        "loss_of_control": int(runs["loss_of_control"].sum()),
+        "r79_violations": int(runs["r79_violations"].sum()),
+        "fewest_changes": int(runs["n_lane_changes"].min()),
+        "drives_under_3_changes": int((runs["n_lane_changes"] < 3).sum()),
+        "longest_standstill_s": round(float(runs["longest_standstill"].max()), 1),
+        "worst_follower_braking": round(max(r["max_follower_decel"] for r in res["rows"]), 2),
+        "follower_decel_over_3": res["follower_decel_over_3"],
+        "density_at_start": tr["density_at_start"],
+        "density_mean": tr["density_mean"],
+        "vehicles_dropped": tr["vehicles_dropped"],
+        "teleports": tr["teleports"],
+        "emergency_brakings": tr["emergency_brakings"],
+        "changes_per_km": round(len(ev.events) / (float(runs["distance"].sum()) / 1000.0), 3),
+        "sumo_changes_per_km": res["reference"]["changes_per_km"] if res["reference"] else None,
+        "spearman": res["agreement"]["spearman"],
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--random", default="0,1,2,3,4", help="random motorway seeds ('' for none)")
+    ap.add_argument("--density", default="12", help="comma-separated densities [veh/km/lane]")
+    ap.add_argument("--seeds", type=int, default=1, help="traffic seeds per preset")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--shipped", default="motorway,three_lane,lane_drop")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    nets: list[tuple[str, Path, str | None, str | None]] = [
+        (n, shipped_networks()[n], None, None) for n in args.shipped.split(",") if n
+    ]
+    tmp = Path(tempfile.mkdtemp(prefix="lcpersona-random-nets-"))
+    for seed in [int(s) for s in args.random.split(",") if s]:
+        net, start, end = random_motorway(seed, tmp / f"seed{seed}", netconvert_binary())
+        nets.append((f"random{seed}", net, start, end))
+    rows = []
+    for density in [float(d) for d in args.density.split(",")]:
+        for name, net, start, end in nets:
+            cfg = DriveConfig(net=net, start_edge=start, end_edge=end, demand=TrafficDemand(density=density))
+            row = measure(name, cfg, list(range(1, args.seeds + 1)), args.workers)
+            rows.append(row)
+            if not args.json:
+                print(json.dumps(row), flush=True)
+    if args.json:
+        print(json.dumps(rows))
+
+
+if __name__ == "__main__":
+    main()
