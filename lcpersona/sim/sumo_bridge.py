@@ -104,6 +104,19 @@ class TrafficDemand:
         check_closed_ranges("TrafficDemand", self, _DEMAND_RANGES, TrafficError)
 
 
+def idm_equilibrium_speed(gap: float, v0: float, *, s0: float = CAR_MIN_GAP, headway: float = 1.2) -> float:
+    """The speed [m/s] at which SUMO's IDM car (delta 4) keeps a bumper gap ``gap`` [m] in a column:
+    gap = (s0 + v T) / sqrt(1 - (v / v0)^4), solved by bisection."""
+    if gap <= s0:
+        return 0.0
+    lo, hi = 0.0, v0
+    for _ in range(60):
+        v = 0.5 * (lo + hi)
+        need = (s0 + v * headway) / math.sqrt(max(1.0 - (v / v0) ** 4, 1e-12))
+        lo, hi = (v, hi) if need < gap else (lo, v)
+    return lo
+
+
 def _vtypes(ego: VehicleParams, sd: float) -> str:
     car = (
         f'  <vType id="car" vClass="passenger" carFollowModel="IDM" length="{CAR_LENGTH:g}" width="1.8" '
@@ -184,6 +197,8 @@ def _routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehiclePara
     lines += vehicles
     # inflows that keep the density: q = k v per lane
     mean_speed = route.speed_limit * (1.0 - demand.truck_share) + (85.0 / 3.6) * demand.truck_share
+    if demand.density > 0:  # no faster than the cars' equilibrium speed at that spacing (dense traffic)
+        mean_speed = min(mean_speed, idm_equilibrium_speed(1000.0 / demand.density - CAR_LENGTH, route.speed_limit))
     q = demand.density * mean_speed / 1000.0 * n_through  # [veh/s] on the main line
     end = 1e6
     shares = {"car": 1.0 - demand.truck_share, "truck": demand.truck_share}
@@ -611,11 +626,13 @@ class SumoTraffic:
             # below MIN_DL it is the lane shapes' wiggle against the reference line, not a lane change
             dl = rate if abs(rate) >= MIN_DL else 0.0
             accel[vid] = float(res[vid][c.VAR_ACCELERATION])
-            snaps.append(
-                VehicleSnapshot(
-                    vid, s, l, float(res[vid][c.VAR_SPEED]), float(length[k]), float(width[k]), dl, accel[vid]
-                )
-            )
+            # the footprint's extent along and across the road: a vehicle at an angle to it (a slow
+            # lane change, a merge) reaches further sideways than its width
+            dpsi = _wrap(float(ang[k]) - self.ref.heading(s))
+            cos_d, sin_d = abs(math.cos(dpsi)), abs(math.sin(dpsi))
+            along = float(length[k]) * cos_d + float(width[k]) * sin_d
+            across = float(width[k]) * cos_d + float(length[k]) * sin_d
+            snaps.append(VehicleSnapshot(vid, s, l, float(res[vid][c.VAR_SPEED]), along, across, dl, accel[vid]))
         self._snaps = snaps
         self._accel = accel
         self._last_l = last_l

@@ -456,6 +456,13 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
         if i + 1 < len(chain):
             nxt = chain[i + 1]
             target = nxt.getLanes()[len(nxt.getLanes()) - n_through]
+            if not any(c.getToLane() is target for c in right.getOutgoing()):
+                raise NetworkError(
+                    f"the route's lanes do not continue from edge '{e.getID()}' to edge '{nxt.getID()}': lcpersona "
+                    "drives routes whose through lanes run from start to end (lanes added and dropped on the "
+                    "right); a route that enters or leaves by a ramp is not one (start or end it on the main "
+                    "carriageway)."
+                )
             vias = [c.getViaLaneID() for c in right.getOutgoing() if c.getToLane() is target and c.getViaLaneID()]
             for via in vias[:1]:
                 with_internal = net.getLane(via)

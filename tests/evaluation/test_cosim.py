@@ -225,3 +225,25 @@ def test_sumo_warnings_go_to_the_log_and_emergency_brakings_are_counted(
     text = log.read_text()
     assert "Vehicle 'fast' performs emergency braking" in text
     assert "emergency braking" not in capfd.readouterr().err
+
+
+def test_a_vehicle_at_an_angle_to_the_road_is_perceived_with_its_extent_across_it(small_net: Path) -> None:
+    """A truck turned 8 degrees towards the ego's lane (a slow lane change) reaches 1.1 m further
+    sideways than its width; the planner sees that extent, not its width."""
+    route = load_route(small_net)
+    tc = load_libsumo()
+    ref = route.road.reference
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=EMPTY, seed=1) as traffic:
+        s0 = traffic.start(speed=5.0, min_start=300.0)
+        yaw = ref.heading(s0 + 30.0) - math.radians(8.0)
+        cx, cy = ref.to_xy(s0 + 30.0, route.road.lane_center(1))
+        fx, fy = cx + 8.25 * math.cos(yaw), cy + 8.25 * math.sin(yaw)  # its front bumper
+        tc.vehicle.add("angled", "r0", typeID="truck", depart="now", departSpeed="0")
+        tc.vehicle.moveToXY("angled", "", -1, fx, fy, (90.0 - math.degrees(yaw)) % 360.0, keepRoute=2)
+        tc.vehicle.setSpeed("angled", 0.0)
+        traffic.step(0.1, _pose(route, 0.1, s0 + 0.5, 0.0, 5.0))
+        truck = next(o for o in traffic.snapshots() if o.name == "angled")
+        c, s = math.cos(math.radians(8.0)), math.sin(math.radians(8.0))
+        assert truck.width == pytest.approx(2.55 * c + 16.5 * s, abs=0.05)
+        assert truck.length == pytest.approx(16.5 * c + 2.55 * s, abs=0.05)
+        assert truck.l == pytest.approx(route.road.lane_center(1), abs=0.05)

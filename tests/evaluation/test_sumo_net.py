@@ -123,3 +123,11 @@ def test_bad_networks_and_edges_give_one_line_errors(tmp_path: Path, small_net: 
 def test_bad_descriptions_are_refused(change: dict, message: str) -> None:
     with pytest.raises(NetworkError, match=message):
         parse_description({**SMALL, **change}, "d.yaml")
+
+
+def test_a_route_entering_or_leaving_by_a_ramp_is_refused_in_one_line() -> None:
+    for start, end, where in (("entryramp0", "main8", "'entryramp0' to edge 'main1'"),
+                              ("main0", "exitramp1", "'main3' to edge 'exitramp1'")):  # fmt: skip
+        with pytest.raises(NetworkError, match=f"the route's lanes do not continue from edge {where}") as err:
+            load_route(default_network(), start, end)
+        assert "\n" not in str(err.value) and "start or end it on the main carriageway" in str(err.value)
