@@ -1,8 +1,9 @@
 """System-level evaluation benchmark, measured side by side in one run:
 
-1. one drive of the default motorway route (8.4 km, density 12, dynamic model) on one core, for
-   three presets (aggressive L1, normal L2, conservative L3): wall seconds and the ratio to the
-   15 s target (``drive_vs_target`` <= 1 meets it);
+1. one drive of the default motorway route (8.4 km, density 12, kinematic ego) on one core, for
+   three presets (aggressive L1, normal L2, conservative L3): wall seconds and the ratios to the
+   15 s budget (``drive_vs_target`` <= 1 meets it) and to the 8 s goal of the any-motorway issue
+   (``drive_vs_goal``);
 2. ``evaluate --seeds 3`` for all 9 presets on 2 worker processes: wall seconds, the ratio to the
    10 min target (``evaluate27_vs_target``), and the speed-up over the same drives' summed
    one-process wall times (``parallel_speedup``, 2 = ideal on 2 cores).
@@ -22,6 +23,7 @@ from lcpersona.evaluation.runner import evaluate_table
 from lcpersona.params import PAPER_TABLE, Level, Style
 
 DRIVE_TARGET_S = 15.0
+DRIVE_GOAL_S = 8.0
 FULL_TARGET_S = 600.0
 
 
@@ -37,6 +39,7 @@ def run(skip_full: bool) -> dict[str, object]:
     out["drive_s"] = walls
     out["drive_s_max"] = worst
     out["drive_vs_target"] = round(worst / DRIVE_TARGET_S, 3)
+    out["drive_vs_goal"] = round(worst / DRIVE_GOAL_S, 3)
     if not skip_full:
         t0 = time.perf_counter()
         ev = evaluate_table(PAPER_TABLE, styles=tuple(Style), levels=tuple(Level), seeds=(1, 2, 3), workers=2)

@@ -11,8 +11,10 @@ the KPIs of :mod:`lcpersona.sim.kpi` and three safety figures over its window:
 - ``follower_decel``: the largest deceleration (averaged over 0.5 s) of the vehicle behind the ego
   in the target lane (behind its shadow while the body reaches over the line, then right behind
   it), from the event's start to ``FOLLOWER_WINDOW`` seconds after its end: what the change forced
-  on the car it cut in front of [m/s^2, >= 0; 0 with no follower]. A car braking behind in the lane
-  the ego leaves is not the change's doing.
+  on the car it cut in front of [m/s^2, >= 0; 0 with no follower], counted only while the ego gives
+  that car a reason to brake (it closes in on the ego, or is inside its IDM desired gap). A car
+  braking behind in the lane the ego leaves, or falling back from a faster ego, is not the change's
+  doing.
 
 and the lane change's own lateral acceleration, ``a_y - v^2 kappa_road`` (the curve's share taken
 out): ``max_abs_ay_lc`` and ``E_ay_lc``. The run is judged by the safety monitor
@@ -52,6 +54,7 @@ __all__ = ["EVENT_EXTRAS", "FOLLOWER_WINDOW", "DriveConfig", "DriveResult", "dri
 EVENT_EXTRAS = ("max_abs_ay_lc", "E_ay_lc", "s_start", "x", "y", "min_ttc", "min_thw", "follower_decel")
 FOLLOWER_WINDOW = 3.0  # [s] after a change's end in which the follower's braking counts
 FOLLOWER_AVERAGE = 5  # SUMO steps (0.5 s) over which a follower's braking is averaged
+CAR_IDM_S0, CAR_IDM_HEADWAY = 2.5, 1.2  # [m], [s] SUMO's cars' standstill gap and time gap
 PATH_EVERY = 1.0  # [s] spacing of the ego path kept for the route map
 #: The ego starts at the first free place past this station [m]: the inflow enters at the route's
 #: start at its desired speed, and needs room to settle behind a slower ego.
@@ -130,6 +133,18 @@ def _sustained(accel: np.ndarray, ids: list[str]) -> np.ndarray:
     return out
 
 
+def _ego_constrains(gap: np.ndarray, v_f: np.ndarray, v_ego: np.ndarray) -> np.ndarray:
+    """Per step: whether the ego gives the follower a reason to brake: it is closing in on the ego,
+    or it is inside its car-following model's desired gap to it (SUMO's cars: IDM, s0 2.5 m, T 1.2 s,
+    a 2.6, b 4.5 m/s^2). A follower that falls back from a faster ego at a longer gap brakes for
+    something else (a SUMO car cutting in ahead of it, a cooperative lane change)."""
+    with np.errstate(invalid="ignore"):
+        dv = v_f - v_ego
+        s_star = CAR_IDM_S0 + np.maximum(0.0, v_f * CAR_IDM_HEADWAY + v_f * dv / (2.0 * math.sqrt(2.6 * 4.5)))
+        out: np.ndarray = np.isfinite(gap) & ((dv > 0.0) | (gap < s_star))
+    return out
+
+
 def _longest_run(t: np.ndarray, flag: np.ndarray) -> float:
     """The longest stretch of time [s] over which ``flag`` holds at every sample."""
     best, since = 0.0, None
@@ -182,6 +197,9 @@ def drive(
     t_log = log["t"]
     follower = _sustained(np.nan_to_num(log["follower_accel"], nan=0.0), traffic.log.follower)
     behind_shadow = _sustained(np.nan_to_num(log["shadow_follower_accel"], nan=0.0), traffic.log.shadow_follower)
+    # a follower's braking is the ego's doing only where the ego gives it a reason to brake
+    for_ego = _ego_constrains(log["follower_gap"], log["follower_v"], log["ego_v"])
+    for_shadow = _ego_constrains(log["shadow_follower_gap"], log["shadow_follower_v"], log["ego_v"])
     safety = monitor_run(result)
     events, incomplete = lane_change_events(result, until=safety.control_lost_at, window=cfg.window)
     t = tr["t"].to_numpy()
@@ -201,8 +219,8 @@ def drive(
         # the braking of the vehicle behind in the target lane: behind the ego's shadow while its
         # body reaches over the line, then right behind the ego, up to FOLLOWER_WINDOW after the end
         in_target = np.minimum(
-            np.where(log["follower_lane"] == e.to_lane, follower, 0.0),
-            np.where(log["shadow_lane"] == e.to_lane, behind_shadow, 0.0),
+            np.where((log["follower_lane"] == e.to_lane) & for_ego, follower, 0.0),
+            np.where((log["shadow_lane"] == e.to_lane) & for_shadow, behind_shadow, 0.0),
         )
         row["follower_decel"] = max(0.0, -_window_min(t_log, in_target, e.t_start, e.t_end + FOLLOWER_WINDOW))
         rows.append(row)

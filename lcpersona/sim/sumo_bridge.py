@@ -8,13 +8,23 @@ onto the road's Frenet frame, and handed to the decider and planner. Collisions 
 footprints (oriented boxes) of the ego and every vehicle near it, not left to SUMO's own check.
 
 **Demand** (:class:`TrafficDemand`). ``density`` is vehicles per km and lane (like the relative
-density of CarMaker's traffic-flow function the paper uses): the route's through lanes start
-filled at that density, and inflows keep it (``q = density x mean desired speed`` per lane). Cars
-draw a speed factor (normal, mean 1.0, sd 0.1, clipped to 0.75-1.25) of the speed limit; trucks
-(``truck_share``) drive 80, 85 or 90 km/h in the right lane and keep right. Each on-ramp feeds
-``ramp_share`` of the main inflow; ``exit_share`` of it leaves at each off-ramp. Everything random
-comes from ``seed`` (lcpersona's own draws and SUMO's ``--seed``): a seed gives one drive exactly.
-A ``warmup`` lets the filled road settle before the ego starts.
+density of CarMaker's traffic-flow function the paper uses), and it is the density driven: every
+through lane of the route is filled at it before the ego starts (written from the route's end
+backwards, so SUMO inserts every vehicle behind its leader at a safe speed), the realised density
+is measured when the ego starts (refused below 85 % of the request) and every second after, and
+inflows keep it (``q = density x speed`` per lane, the speed no higher than the cars' IDM
+equilibrium at that spacing). Cars draw a speed factor (normal, mean 1.0, sd 0.1, clipped to
+0.75-1.25) of the speed limit; trucks (``truck_share``) drive 80, 85 or 90 km/h in the right lane
+and keep right. Each on-ramp feeds ``ramp_share`` of the main inflow; ``exit_share`` of it leaves at
+each off-ramp. Everything random comes from ``seed`` (lcpersona's own draws and SUMO's ``--seed``):
+a seed gives one drive exactly. A ``warmup`` lets the filled road settle before the ego starts.
+What SUMO dropped, teleported and warned of is counted (:class:`TrafficCounts`); its log goes to a
+file, not to the console.
+
+**Perception** places vehicles by SUMO's lanes (:attr:`Route.lane_index`, :attr:`Route.off_route`),
+with their footprint's extent along and across the road; while the ego's body reaches over a lane
+line its shadow stands in the other lane (:meth:`SumoTraffic._place_shadow`), so SUMO's drivers
+there react as to a lane-changing SUMO vehicle.
 """
 
 from __future__ import annotations
@@ -250,10 +260,13 @@ _EMERGENCY = re.compile(r"Vehicle '([^']*)' performs emergency braking .*?time=(
 def _stderr_to_log() -> Iterator[None]:
     """SUMO prints its warnings to the process's stderr as well as to ``--log``: while it runs,
     file descriptor 2 points at /dev/null (the log keeps them)."""
+    saved: int | None
     try:
         sys.stderr.flush()
         saved = os.dup(2)
     except (OSError, ValueError):  # no usable stderr: nothing to hide
+        saved = None
+    if saved is None:
         yield
         return
     null = os.open(os.devnull, os.O_WRONLY)
@@ -286,8 +299,9 @@ class SafetyLog:
     """Per SUMO step: time [s] (from the ego's start), gap to the vehicle ahead [m] (bumper to
     bumper, inf: none), time to collision [s] (inf: not closing), time headway [s]; the vehicle
     right behind the ego (footprints overlapping laterally): its acceleration [m/s^2] (nan: none),
-    id ("": none) and lane (NO_LANE: none); the lane of the ego's shadow (NO_LANE: none) and the
-    vehicle right behind the shadow in it: its acceleration and id."""
+    id ("": none), lane (NO_LANE: none), gap [m] and speed [m/s]; the lane of the ego's shadow
+    (NO_LANE: none) and the vehicle right behind the shadow in it: its acceleration, id, gap and
+    speed; the ego's speed."""
 
     t: list[float] = field(default_factory=list)
     gap: list[float] = field(default_factory=list)
@@ -296,12 +310,20 @@ class SafetyLog:
     follower_accel: list[float] = field(default_factory=list)
     follower: list[str] = field(default_factory=list)
     follower_lane: list[int] = field(default_factory=list)
+    follower_gap: list[float] = field(default_factory=list)
+    follower_v: list[float] = field(default_factory=list)
     shadow_lane: list[int] = field(default_factory=list)
     shadow_follower_accel: list[float] = field(default_factory=list)
     shadow_follower: list[str] = field(default_factory=list)
+    shadow_follower_gap: list[float] = field(default_factory=list)
+    shadow_follower_v: list[float] = field(default_factory=list)
+    ego_v: list[float] = field(default_factory=list)
 
     def arrays(self) -> dict[str, FloatArray]:
-        keys = ("t", "gap", "ttc", "thw", "follower_accel", "follower_lane", "shadow_lane", "shadow_follower_accel")
+        keys = (
+            *("t", "gap", "ttc", "thw", "follower_accel", "follower_lane", "follower_gap", "follower_v"),
+            *("shadow_lane", "shadow_follower_accel", "shadow_follower_gap", "shadow_follower_v", "ego_v"),
+        )
         return {k: np.asarray(getattr(self, k), dtype=np.float64) for k in keys}
 
 
@@ -459,6 +481,7 @@ class SumoTraffic:
             self._sumo_step()
             tc.vehicle.setPreviousSpeed(REFERENCE_ID, max(speed, 0.0), 0.0)
             t0 = float(tc.simulation.getTime())
+            odometer0 = float(tc.vehicle.getDistance(REFERENCE_ID))  # from the route's start, not from s0
             lane: int | None = None
             changes, distance = 0, 0.0
             while REFERENCE_ID in tc.vehicle.getIDList() and tc.simulation.getTime() - t0 < max_duration:
@@ -466,7 +489,7 @@ class SumoTraffic:
                 if k is not None and k >= 0:
                     changes += int(lane is not None and k != lane)
                     lane = k
-                distance = float(tc.vehicle.getDistance(REFERENCE_ID))
+                distance = float(tc.vehicle.getDistance(REFERENCE_ID)) - odometer0
                 self._sumo_step()
             return ReferenceDrive(
                 lane_changes=changes, distance=distance, travel_time=float(tc.simulation.getTime()) - t0,
@@ -731,30 +754,35 @@ class SumoTraffic:
         es = ego.s + self.center_offset
         half_w = self.ego.width / 2
         lead_gap, lead_dv = math.inf, 0.0
-        foll: tuple[float, float, str, int] = (math.inf, math.nan, "", NO_LANE)  # gap, accel, id, lane
-        back: tuple[float, float, str] = (math.inf, math.nan, "")  # behind the shadow: gap, accel, id
+        foll: tuple[float, float, str, int, float] = (math.inf, math.nan, "", NO_LANE, math.nan)  # gap, a, id, lane, v
+        back: tuple[float, float, str, float] = (math.inf, math.nan, "", math.nan)  # behind the shadow: gap, a, id, v
         shadow = self.road.lane_bounds(self._shadow_lane) if self._shadow_lane is not None else None
         for o in self._snaps:
             gap = abs(o.s - es) - (o.length + self.ego.length) / 2
             if shadow is not None and o.s < es and shadow[0] <= o.l < shadow[1] and gap < back[0]:
-                back = (gap, self._accel.get(o.name, math.nan), o.name)
+                back = (gap, self._accel.get(o.name, math.nan), o.name, o.v)
             if abs(o.l - ego.l) >= half_w + o.width / 2:
                 continue
             if o.s >= es and gap < lead_gap:
                 lead_gap, lead_dv = gap, ego.v - o.v
             elif o.s < es and gap < foll[0]:
-                foll = (gap, self._accel.get(o.name, math.nan), o.name, self.road.lane_of(o.l))
+                foll = (gap, self._accel.get(o.name, math.nan), o.name, self.road.lane_of(o.l), o.v)
         log = self.log
         log.t.append(ego.t)
         log.gap.append(lead_gap)
         log.ttc.append(max(lead_gap, 0.0) / lead_dv if lead_dv > 1e-3 and math.isfinite(lead_gap) else math.inf)
         log.thw.append(max(lead_gap, 0.0) / ego.v if ego.v > 1.0 and math.isfinite(lead_gap) else math.inf)
+        log.ego_v.append(ego.v)
         log.follower_accel.append(foll[1])
         log.follower.append(foll[2])
         log.follower_lane.append(foll[3])
+        log.follower_gap.append(foll[0])
+        log.follower_v.append(foll[4])
         log.shadow_lane.append(self._shadow_lane if self._shadow_lane is not None else NO_LANE)
         log.shadow_follower_accel.append(back[1])
         log.shadow_follower.append(back[2])
+        log.shadow_follower_gap.append(back[0])
+        log.shadow_follower_v.append(back[3])
 
 
 def _wrap(angle: float) -> float:

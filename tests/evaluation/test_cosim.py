@@ -247,3 +247,18 @@ def test_a_vehicle_at_an_angle_to_the_road_is_perceived_with_its_extent_across_i
         assert truck.width == pytest.approx(2.55 * c + 16.5 * s, abs=0.05)
         assert truck.length == pytest.approx(16.5 * c + 2.55 * s, abs=0.05)
         assert truck.l == pytest.approx(route.road.lane_center(1), abs=0.05)
+
+
+def test_sumo_reference_car_drives_the_route_and_counts_its_lane_changes(small_net: Path) -> None:
+    route = load_route(small_net)
+    empty = SumoTraffic(route, DEFAULT_VEHICLE, demand=TrafficDemand(density=0.0, warmup=0.0), seed=1)
+    ref = empty.drive_reference(speed=30.0, min_start=300.0)
+    assert ref.lane_changes == 0  # nothing to overtake: it keeps right
+    assert ref.distance == pytest.approx(route.length - ref.start_s, abs=40.0)
+    assert ref.travel_time == pytest.approx(ref.distance / (130 / 3.6), rel=0.1)
+    assert not load_libsumo().simulation.isLoaded()
+    busy = SumoTraffic(route, DEFAULT_VEHICLE, demand=TrafficDemand(density=12.0), seed=1)
+    again = SumoTraffic(route, DEFAULT_VEHICLE, demand=TrafficDemand(density=12.0), seed=1)
+    a, b = busy.drive_reference(speed=30.0, min_start=300.0), again.drive_reference(speed=30.0, min_start=300.0)
+    assert a == b  # a seed gives one drive
+    assert a.changes_per_km == pytest.approx(a.lane_changes / (a.distance / 1000.0))
