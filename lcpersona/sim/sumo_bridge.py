@@ -72,6 +72,7 @@ MAX_DL = 3.0  # [m/s] cap of an estimated lateral speed (a jump is a lane reassi
 OFF_ROUTE_CLEARANCE = 0.3  # [m] a ramp vehicle's side is at least this far right of the road's edge
 START_MIN_CLEARANCE = 10.0  # [m] the least room ahead and behind the ego where it starts
 OFF_ROUTE_HEADING = math.radians(30.0)  # an off-route vehicle heading further from the road's is on a crossing road
+DENSE = 0.85  # traffic is dense where the cars' equilibrium speed is below this share of the mean desired one
 DENSITY_EVERY = 10  # SUMO steps between two density samples (1 s)
 DENSITY_TOLERANCE = 0.15  # the realised density may fall this far below the request at the ego's start
 FILL_MARGIN = 8.0  # [m] no fill vehicle this close to an edge's end (SUMO's lane lengths differ a little)
@@ -207,8 +208,14 @@ def _routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehiclePara
     lines += vehicles
     # inflows that keep the density: q = k v per lane
     mean_speed = route.speed_limit * (1.0 - demand.truck_share) + (85.0 / 3.6) * demand.truck_share
+    depart_speed = '"desired"'
     if demand.density > 0:  # no faster than the cars' equilibrium speed at that spacing (dense traffic)
-        mean_speed = min(mean_speed, idm_equilibrium_speed(1000.0 / demand.density - CAR_LENGTH, route.speed_limit))
+        v_eq = idm_equilibrium_speed(1000.0 / demand.density - CAR_LENGTH, route.speed_limit)
+        if v_eq < DENSE * mean_speed:
+            # dense: the cars enter at that speed (at their desired speed they would need free-flow gaps)
+            depart_speed = f'"{v_eq:.2f}"'
+        mean_speed = min(mean_speed, v_eq)
+
     q = demand.density * mean_speed / 1000.0 * n_through  # [veh/s] on the main line
     end = 1e6
     shares = {"car": 1.0 - demand.truck_share, "truck": demand.truck_share}
@@ -222,14 +229,15 @@ def _routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehiclePara
         for k in range(len(route.off_ramps)):
             flows.append((f"off{k}.{kind}", f"off{k}", q_exit * share))
     for fid, rid, rate in flows:
-        depart_lane = '"0"' if fid.endswith("truck") else '"free"'
+        truck = fid.endswith("truck")
+        depart_lane, speed = ('"0"', '"desired"') if truck else ('"free"', depart_speed)  # trucks: their own speed
         # a flow emits at most one vehicle a second: split the rate
         parts = max(math.ceil(rate / 0.9), 1)
         for p in range(parts):
             if rate / parts > 1e-6:
                 lines.append(
                     f'  <flow id="{fid}.{p}" type="{fid.split(".")[1]}" route="{rid}" begin="0" end="{end:g}" '
-                    f'probability="{rate / parts:.6f}" departLane={depart_lane} departSpeed="desired"/>'
+                    f'probability="{rate / parts:.6f}" departLane={depart_lane} departSpeed={speed}/>'
                 )
     lines.append("</routes>")
     return "\n".join(lines) + "\n"
