@@ -396,7 +396,7 @@ class SumoTraffic:
         that station (rear axle) [m]."""
         self._launch()
         tc = self._tc
-        try:
+        with self._closed_on_failure():
             s0, speed = self._free_station(min_start, clearance, speed)
             self.start_speed = speed
             x, y = self.ref.to_xy(s0 + self.center_offset, self.road.lane_center(self.ego_lane))
@@ -419,13 +419,19 @@ class SumoTraffic:
                  c.VAR_LANE_ID],
             )  # fmt: skip
             self._perceive(s0)
+        return s0
+
+    @contextlib.contextmanager
+    def _closed_on_failure(self) -> Iterator[None]:
+        """SUMO closed when starting fails; its error as one TrafficError line."""
+        try:
+            yield
         except TrafficError:
             self.close()
             raise
         except Exception as exc:
             self.close()
             raise TrafficError(f"SUMO failed while starting the drive: {_first_line(exc)}") from None
-        return s0
 
     def _launch(self) -> None:
         """Start SUMO on the demand, warm up, and check the density (the part of a start shared by
@@ -458,17 +464,11 @@ class SumoTraffic:
             self._cleanup()
             raise TrafficError(f"SUMO could not start on {self.route.net_path}: {_first_line(exc)}") from None
         self._tc = tc
-        try:
+        with self._closed_on_failure():
             steps = round(self.demand.warmup / SUMO_STEP)
             for _ in range(max(steps, 1)):  # one step at least: the fill is inserted in SUMO's first step
                 self._sumo_step()
             self._check_density()
-        except TrafficError:
-            self.close()
-            raise
-        except Exception as exc:
-            self.close()
-            raise TrafficError(f"SUMO failed while starting the drive: {_first_line(exc)}") from None
 
     def drive_reference(
         self, *, speed: float, min_start: float = 50.0, clearance: float = 40.0, max_duration: float = 1800.0
