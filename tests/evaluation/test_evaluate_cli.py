@@ -143,7 +143,10 @@ def test_ctrl_c_keeps_the_finished_drives_and_a_rerun_finishes(small_net: Path, 
     out = tmp_path / "ev"
     argv = [sys.executable, "-m", "lcpersona", "evaluate", "--net", str(small_net), "--styles", "normal",
             "--seeds", "2", "--workers", "2", "--out", str(out), "--json"]  # fmt: skip
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # the child takes Ctrl-C even when the suite runs as a background job (which ignores SIGINT and
+    # passes that on to the processes it starts)
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
     deadline = time.monotonic() + 240
     while not list((out / "drives").glob("*.json")) and time.monotonic() < deadline:
         time.sleep(0.2)
