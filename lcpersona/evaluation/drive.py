@@ -40,11 +40,12 @@ from lcpersona.params import StyleParams
 from lcpersona.planning.path import path_horizon
 from lcpersona.safety.monitor import monitor_run
 from lcpersona.safety.rules import R79_DECELERATION
+from lcpersona.sim.car_following import desired_gap
 from lcpersona.sim.kpi import WINDOWS, lane_change_events
 from lcpersona.sim.road import PolylineLine
 from lcpersona.sim.scenario import DeciderConfig, EgoSpec, Scenario
 from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
-from lcpersona.sim.sumo_bridge import SumoTraffic, TrafficDemand
+from lcpersona.sim.sumo_bridge import SUMO_CAR, SumoTraffic, TrafficDemand
 from lcpersona.sim.sumo_net import Route, default_network, load_route
 from lcpersona.validation import check_closed_ranges
 
@@ -54,7 +55,6 @@ __all__ = ["EVENT_EXTRAS", "FOLLOWER_WINDOW", "DriveConfig", "DriveResult", "dri
 EVENT_EXTRAS = ("max_abs_ay_lc", "E_ay_lc", "s_start", "x", "y", "min_ttc", "min_thw", "follower_decel")
 FOLLOWER_WINDOW = 3.0  # [s] after a change's end in which the follower's braking counts
 FOLLOWER_AVERAGE = 5  # SUMO steps (0.5 s) over which a follower's braking is averaged
-CAR_IDM_S0, CAR_IDM_HEADWAY = 2.5, 1.2  # [m], [s] SUMO's cars' standstill gap and time gap
 PATH_EVERY = 1.0  # [s] spacing of the ego path kept for the route map
 #: The ego starts at the first free place past this station [m]: the inflow enters at the route's
 #: start at its desired speed, and needs room to settle behind a slower ego.
@@ -135,13 +135,13 @@ def _sustained(accel: np.ndarray, ids: list[str]) -> np.ndarray:
 
 def _ego_constrains(gap: np.ndarray, v_f: np.ndarray, v_ego: np.ndarray) -> np.ndarray:
     """Per step: whether the ego gives the follower a reason to brake: it is closing in on the ego,
-    or it is inside its car-following model's desired gap to it (SUMO's cars: IDM, s0 2.5 m, T 1.2 s,
-    a 2.6, b 4.5 m/s^2). A follower that falls back from a faster ego at a longer gap brakes for
-    something else (a SUMO car cutting in ahead of it, a cooperative lane change)."""
-    with np.errstate(invalid="ignore"):
-        dv = v_f - v_ego
-        s_star = CAR_IDM_S0 + np.maximum(0.0, v_f * CAR_IDM_HEADWAY + v_f * dv / (2.0 * math.sqrt(2.6 * 4.5)))
-        out: np.ndarray = np.isfinite(gap) & ((dv > 0.0) | (gap < s_star))
+    or it is inside its car-following model's desired gap to it (SUMO's cars' IDM,
+    :data:`~lcpersona.sim.sumo_bridge.SUMO_CAR`). A follower that falls back from a faster ego at a
+    longer gap brakes for something else (a SUMO car cutting in ahead of it, a cooperative lane change)."""
+    out = np.zeros(gap.shape, dtype=bool)
+    for i in np.flatnonzero(np.isfinite(gap)):
+        dv = float(v_f[i] - v_ego[i])
+        out[i] = dv > 0.0 or float(gap[i]) < desired_gap(float(v_f[i]), dv, SUMO_CAR)
     return out
 
 

@@ -31,7 +31,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from lcpersona.sim.car_following import AccParams
+from lcpersona.sim.car_following import AccParams, desired_gap
 from lcpersona.sim.traffic import VehicleSnapshot
 
 __all__ = [
@@ -125,8 +125,7 @@ def model_gap(v_rear: float, v_ego: float, braking: float = R79_DECELERATION, mo
     a (s* / s)^2 = braking, s* = s0 + v T + v dv / (2 sqrt(a b))."""
     p = model or FOLLOWER_MODEL
     v = max(v_rear, 0.0)
-    s_star = p.min_gap + max(0.0, v * p.headway + v * (v - v_ego) / (2.0 * math.sqrt(p.accel * p.decel)))
-    return s_star * math.sqrt(p.accel / braking)
+    return desired_gap(v, v - v_ego, p) * math.sqrt(p.accel / braking)
 
 
 def follower_deceleration(gap: float, v_rear: float, v_ego: float, *, delay: float) -> float:

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["ACC_MOTORWAY", "AccParams", "acc_acceleration"]
+__all__ = ["ACC_MOTORWAY", "AccParams", "acc_acceleration", "desired_gap"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -54,6 +54,13 @@ class AccParams:
 ACC_MOTORWAY = AccParams()
 
 
+def desired_gap(v: float, dv: float, params: AccParams) -> float:
+    """The IDM's desired gap s* = s0 + max(0, v T + v dv / (2 sqrt(a b))) [m] at speed ``v`` closing
+    at ``dv`` [m/s] on the vehicle ahead."""
+    p = params
+    return p.min_gap + max(0.0, v * p.headway + v * dv / (2.0 * math.sqrt(p.accel * p.decel)))
+
+
 def acc_acceleration(
     v: float,
     v0: float,
@@ -71,7 +78,7 @@ def acc_acceleration(
         return max(min(p.accel * free, p.accel), -p.max_brake)
     s = max(gap, 0.1)
     dv = v - v_lead
-    s_star = p.min_gap + max(0.0, v * p.headway + v * dv / (2.0 * math.sqrt(p.accel * p.decel)))
+    s_star = desired_gap(v, dv, p)
     a_idm = p.accel * (free - (s_star / s) ** 2)
     a_t = min(a_lead, p.accel)
     if v_lead * dv <= -2.0 * s * a_t:

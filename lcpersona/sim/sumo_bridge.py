@@ -48,6 +48,7 @@ import numpy.typing as npt
 
 from lcpersona.errors import TrafficError
 from lcpersona.safety.geometry import body_center, box_corners, boxes_overlap
+from lcpersona.sim.car_following import AccParams
 from lcpersona.sim.road import PolylineLine
 from lcpersona.sim.sumo_net import Route
 from lcpersona.sim.traffic import MIN_DL, PERCEPTION_BEHIND, PERCEPTION_RADIUS, EgoPose, VehicleSnapshot
@@ -68,6 +69,8 @@ COLLISION_CHECK = 25.0  # [m] centre distance under which the footprints are che
 TRUCK_SPEEDS_KMH = (80.0, 85.0, 90.0)
 CAR_LENGTH, TRUCK_LENGTH = 4.6, 16.5  # [m]
 CAR_MIN_GAP, TRUCK_MIN_GAP = 2.5, 3.0  # [m] SUMO's standstill gap
+#: SUMO's cars' IDM (the vType "car"), for what lcpersona predicts of them
+SUMO_CAR = AccParams(accel=2.6, decel=4.5, headway=1.2, min_gap=CAR_MIN_GAP, delta=4.0, coolness=0.0, max_brake=9.0)
 MAX_DL = 3.0  # [m/s] cap of an estimated lateral speed (a jump is a lane reassignment, not motion)
 OFF_ROUTE_CLEARANCE = 0.3  # [m] a ramp vehicle's side is at least this far right of the road's edge
 START_MIN_CLEARANCE = 10.0  # [m] the least room ahead and behind the ego where it starts
@@ -115,7 +118,9 @@ class TrafficDemand:
         check_closed_ranges("TrafficDemand", self, _DEMAND_RANGES, TrafficError)
 
 
-def idm_equilibrium_speed(gap: float, v0: float, *, s0: float = CAR_MIN_GAP, headway: float = 1.2) -> float:
+def idm_equilibrium_speed(
+    gap: float, v0: float, *, s0: float = SUMO_CAR.min_gap, headway: float = SUMO_CAR.headway
+) -> float:
     """The speed [m/s] at which SUMO's IDM car (delta 4) keeps a bumper gap ``gap`` [m] in a column:
     gap = (s0 + v T) / sqrt(1 - (v / v0)^4), solved by bisection."""
     if gap <= s0:
@@ -129,10 +134,12 @@ def idm_equilibrium_speed(gap: float, v0: float, *, s0: float = CAR_MIN_GAP, hea
 
 
 def _vtypes(ego: VehicleParams, sd: float) -> str:
+    c = SUMO_CAR
     car = (
         f'  <vType id="car" vClass="passenger" carFollowModel="IDM" length="{CAR_LENGTH:g}" width="1.8" '
-        f'minGap="{CAR_MIN_GAP:g}" '
-        f'accel="2.6" decel="4.5" emergencyDecel="9.0" tau="1.2" delta="4" speedFactor="normc(1.0,{sd:g},0.75,1.25)" '
+        f'minGap="{c.min_gap:g}" '
+        f'accel="{c.accel:g}" decel="{c.decel:g}" emergencyDecel="{c.max_brake:g}" tau="{c.headway:g}" '
+        f'delta="{c.delta:g}" speedFactor="normc(1.0,{sd:g},0.75,1.25)" '
         'lcKeepRight="1.0" lcSpeedGain="1.0"/>'
     )
     trucks = "\n".join(
@@ -152,7 +159,8 @@ def _vtypes(ego: VehicleParams, sd: float) -> str:
     # SUMO's reference car: a SUMO driver (the cars' IDM and LC2013) in the ego's body at the limit
     reference = (
         f'  <vType id="reference" vClass="passenger" carFollowModel="IDM" length="{ego.length:g}" '
-        f'width="{ego.width:g}" minGap="{CAR_MIN_GAP:g}" accel="2.6" decel="4.5" emergencyDecel="9.0" tau="1.2" '
+        f'width="{ego.width:g}" minGap="{c.min_gap:g}" accel="{c.accel:g}" decel="{c.decel:g}" '
+        f'emergencyDecel="{c.max_brake:g}" tau="{c.headway:g}" '
         'delta="4" speedFactor="1" speedDev="0" lcKeepRight="1.0" lcSpeedGain="1.0" color="0,0,1"/>'
     )
     return f'{car}\n{trucks}\n  <vTypeDistribution id="truck" vTypes="{dist}"/>\n{ego_type}\n{reference}'
@@ -381,6 +389,7 @@ class SumoTraffic:
         self.counts = TrafficCounts(density_requested=self.demand.density)
         self._pending: set[str] = set()
         self._shadow_lane: int | None = None
+        self._log: Path | None = None  # SUMO's log file (log_path, or one in the temporary folder)
         self.start_speed = 0.0  # [m/s] the speed the ego started at (start() lowers it behind a slower car)
         self._density_samples: list[float] = []
         self._steps = 0
@@ -399,14 +408,12 @@ class SumoTraffic:
         with self._closed_on_failure():
             s0, speed = self._free_station(min_start, clearance, speed)
             self.start_speed = speed
-            x, y = self.ref.to_xy(s0 + self.center_offset, self.road.lane_center(self.ego_lane))
-            yaw = self.ref.heading(s0)
-            fx, fy = x + (self.ego.length / 2) * math.cos(yaw), y + (self.ego.length / 2) * math.sin(yaw)
+            fx, fy, angle = self._start_pose(s0)
             # inserted standing (SUMO refuses a departure speed above the limit), then given its speed
             tc.vehicle.add(EGO_ID, "r0", typeID="ego", depart="now", departSpeed="0")
             tc.vehicle.setSpeedMode(EGO_ID, 0)
             tc.vehicle.setLaneChangeMode(EGO_ID, 0)
-            tc.vehicle.moveToXY(EGO_ID, "", -1, fx, fy, _sumo_angle(yaw), keepRoute=2)
+            tc.vehicle.moveToXY(EGO_ID, "", -1, fx, fy, angle, keepRoute=2)
             self._t0 = float(tc.simulation.getTime())
             self._sumo_step()
             if EGO_ID not in tc.vehicle.getIDList():
@@ -420,6 +427,14 @@ class SumoTraffic:
             )  # fmt: skip
             self._perceive(s0)
         return s0
+
+    def _start_pose(self, s0: float) -> tuple[float, float, float]:
+        """Front bumper (x, y) and SUMO angle of a car whose rear axle is at station ``s0`` in lane
+        ``ego_lane`` (the ego's start, and SUMO's reference car's)."""
+        x, y = self.ref.to_xy(s0 + self.center_offset, self.road.lane_center(self.ego_lane))
+        yaw = self.ref.heading(s0)
+        half = self.ego.length / 2
+        return x + half * math.cos(yaw), y + half * math.sin(yaw), _sumo_angle(yaw)
 
     @contextlib.contextmanager
     def _closed_on_failure(self) -> Iterator[None]:
@@ -441,7 +456,7 @@ class SumoTraffic:
             raise TrafficError("a SUMO simulation is already running in this process (one per process).")
         self._tmp = tempfile.TemporaryDirectory(prefix="lcpersona-sumo-")
         routes = Path(self._tmp.name) / "demand.rou.xml"
-        log = self.log_path or Path(self._tmp.name) / "sumo.log"
+        log = self._log = self.log_path or Path(self._tmp.name) / "sumo.log"
         try:
             log.parent.mkdir(parents=True, exist_ok=True)
             routes.write_text(_routes_xml(self.route, self.demand, self.seed, self.ego), encoding="utf-8")
@@ -481,11 +496,9 @@ class SumoTraffic:
         tc = self._tc
         try:
             s0, speed = self._free_station(min_start, clearance, speed)
-            x, y = self.ref.to_xy(s0 + self.center_offset, self.road.lane_center(self.ego_lane))
-            yaw = self.ref.heading(s0)
-            fx, fy = x + (self.ego.length / 2) * math.cos(yaw), y + (self.ego.length / 2) * math.sin(yaw)
+            fx, fy, angle = self._start_pose(s0)
             tc.vehicle.add(REFERENCE_ID, "r0", typeID="reference", depart="now", departSpeed="0")
-            tc.vehicle.moveToXY(REFERENCE_ID, "", -1, fx, fy, _sumo_angle(yaw), keepRoute=2)
+            tc.vehicle.moveToXY(REFERENCE_ID, "", -1, fx, fy, angle, keepRoute=2)
             self._sumo_step()
             tc.vehicle.setPreviousSpeed(REFERENCE_ID, max(speed, 0.0), 0.0)
             t0 = float(tc.simulation.getTime())
@@ -558,10 +571,9 @@ class SumoTraffic:
     def _finish_counts(self) -> None:
         c = self.counts
         c.density_mean = float(np.mean(self._density_samples)) if self._density_samples else c.density_at_start
-        log = self.log_path or (Path(self._tmp.name) / "sumo.log" if self._tmp is not None else None)
-        if log is None or not log.exists():
+        if self._log is None or not self._log.exists():
             return
-        text = log.read_text(encoding="utf-8", errors="replace")
+        text = self._log.read_text(encoding="utf-8", errors="replace")
         c.emergency_brakings = sum(
             1
             for m in _EMERGENCY.finditer(text)
@@ -642,10 +654,11 @@ class SumoTraffic:
             s, l = float(s_arr[k]), float(l_arr[k])
             if not (lo_edge - LATERAL_REACH <= l <= hi_edge + LATERAL_REACH):
                 continue
+            dpsi = _wrap(float(ang[k]) - self.ref.heading(s))  # its heading against the road's
             if res[vid][c.VAR_LANE_ID] in self.route.off_route:
                 # on another road: a ramp beside the carriageway (beside it whatever its position says,
                 # until SUMO moves it on), or one that crosses it (an overpass: not there at all)
-                if abs(_wrap(float(ang[k]) - self.ref.heading(s))) > OFF_ROUTE_HEADING:
+                if abs(dpsi) > OFF_ROUTE_HEADING:
                     continue
                 l = min(l, lo_edge - 0.5 * float(width[k]) - OFF_ROUTE_CLEARANCE)
             if not (ego_s - PERCEPTION_BEHIND <= s <= ego_s + PERCEPTION_RADIUS):
@@ -659,7 +672,6 @@ class SumoTraffic:
             accel[vid] = float(res[vid][c.VAR_ACCELERATION])
             # the footprint's extent along and across the road: a vehicle at an angle to it (a slow
             # lane change, a merge) reaches further sideways than its width
-            dpsi = _wrap(float(ang[k]) - self.ref.heading(s))
             cos_d, sin_d = abs(math.cos(dpsi)), abs(math.sin(dpsi))
             along = float(length[k]) * cos_d + float(width[k]) * sin_d
             across = float(width[k]) * cos_d + float(length[k]) * sin_d

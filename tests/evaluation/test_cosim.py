@@ -261,4 +261,6 @@ def test_sumo_reference_car_drives_the_route_and_counts_its_lane_changes(small_n
     again = SumoTraffic(route, DEFAULT_VEHICLE, demand=TrafficDemand(density=12.0), seed=1)
     a, b = busy.drive_reference(speed=30.0, min_start=300.0), again.drive_reference(speed=30.0, min_start=300.0)
     assert a == b  # a seed gives one drive
-    assert a.changes_per_km == pytest.approx(a.lane_changes / (a.distance / 1000.0))
+    # in traffic too it drives from the ego's start to the route's end, at no more than the limit
+    assert a.distance == pytest.approx(route.length - a.start_s, abs=40.0)
+    assert a.travel_time >= a.distance / (130 / 3.6) - 1.0
