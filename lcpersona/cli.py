@@ -58,18 +58,32 @@ def guarded(fn: F) -> F:
     return wrapper  # type: ignore[return-value]
 
 
-def finite(value: float | None) -> float | None:
-    """Option callback: NaN and infinity pass Click's range checks; refuse them here."""
-    if value is not None and not math.isfinite(value):
-        raise typer.BadParameter(f"{value!r} is not a finite number.")
-    return value
+def number_in(low: float | None = None, high: float | None = None) -> Callable[[float | None], float | None]:
+    """Option callback for a float in [low, high]: NaN and infinity are refused as what they are
+    (a range check alone would call NaN "greater than the maximum"), then the range."""
+    allowed = f"a finite number in [{_g(low, '-inf')}, {_g(high, 'inf')}]"
+
+    def check(value: float | None) -> float | None:
+        if value is None:
+            return value
+        if not math.isfinite(value):
+            raise typer.BadParameter(f"{value!r} is not a finite number; allowed: {allowed}.")
+        if (low is not None and value < low) or (high is not None and value > high):
+            raise typer.BadParameter(f"{value:g} is out of range; allowed: {allowed}.")
+        return value
+
+    return check
+
+
+def _g(x: float | None, none: str) -> str:
+    return none if x is None else f"{x:g}"
 
 
 StyleOption = Annotated[str, typer.Option(help="aggressive, normal or conservative.")]
 LevelOption = Annotated[str | None, typer.Option(help="L1, L2 (default) or L3.")]
 IntensityOption = Annotated[
     float | None,
-    typer.Option(min=0.0, max=1.0, callback=finite, help="Continuous intensity X in [0, 1] (instead of --level)."),
+    typer.Option(callback=number_in(0.0, 1.0), help="Continuous intensity X in [0, 1] (instead of --level)."),
 ]
 DialOption = Annotated[str, typer.Option(help="With --intensity: derived (default) or an intensity_dial.json.")]
 
@@ -137,7 +151,7 @@ def presets(
 def plan(
     style: Annotated[str, typer.Option(help="aggressive, normal or conservative.")] = "normal",
     level: Annotated[str, typer.Option(help="L1, L2 or L3.")] = "L2",
-    speed: Annotated[float, typer.Option(min=1.0, max=60.0, callback=finite, help="Ego speed [m/s].")] = 35.0,
+    speed: Annotated[float, typer.Option(callback=number_in(1.0, 60.0), help="Ego speed [m/s], 1 to 60.")] = 35.0,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Plan one lane change (speed QP + path QP) for a preset and print it."""
@@ -405,7 +419,7 @@ def sweep(
     dask_local: Annotated[bool, typer.Option("--dask-local", help="Run on a local Dask cluster.")] = False,
     resume: Annotated[bool, typer.Option("--resume", help="Finish a sweep this folder holds part of.")] = False,
     stall_timeout: Annotated[
-        float, typer.Option(min=1.0, callback=finite, help="Give up when no sample finishes for this long [s].")
+        float, typer.Option(callback=number_in(1.0), help="Give up when no sample finishes for this long [s], >= 1.")
     ] = 600.0,
     vehicle: Annotated[str, typer.Option(help="Vehicle model of every sample: kinematic or dynamic.")] = "kinematic",
     vary_all: Annotated[
@@ -600,7 +614,7 @@ def evaluate(
     seeds: Annotated[int, typer.Option(min=1, max=1000, help="Drives per preset (traffic seeds S..S+N-1).")] = 1,
     seed: Annotated[int, typer.Option(min=0, max=2**31 - 1000, help="First traffic seed S.")] = 1,
     density: Annotated[
-        float, typer.Option(min=0.0, max=60.0, callback=finite, help="Traffic density [vehicles per km and lane].")
+        float, typer.Option(callback=number_in(0.0, 60.0), help="Traffic density [vehicles per km and lane], 0 to 60.")
     ] = 12.0,
     net: Annotated[
         str | None,
@@ -620,7 +634,7 @@ def evaluate(
     keep_right_ttc: Annotated[
         float | None,
         typer.Option(
-            min=0.5, max=120.0, callback=finite, help="Return right only for this free stretch [s] (default 8)."
+            callback=number_in(0.5, 120.0), help="Return right only for this free stretch [s], 0.5 to 120 (default 8)."
         ),
     ] = None,
     reference: Annotated[
@@ -807,36 +821,37 @@ def _close(clf: Any) -> None:
 
 
 def _read_commands(path: str) -> list[str]:
-    """One command per line, or CSV/TSV/JSONL with a 'text' (or 'command') column."""
-    import csv
+    """One command per line, or CSV/TSV/JSONL with a 'text' (or 'command') column; each command
+    is checked (empty, too long) before any model loads, its line named."""
     from pathlib import Path
 
     from lcpersona.errors import RagError
-    from lcpersona.files import read_text
+    from lcpersona.files import parse_json, read_csv, read_text
+    from lcpersona.rag.abstain import check_command
 
     p = Path(path)
     raw = read_text(p, what="the command file", error=RagError)
     suffix = p.suffix.lower()
+    out: list[tuple[int, str]] = []
     if suffix == ".jsonl":
-        out = []
         for n, line in enumerate(raw.splitlines(), start=1):
             if line.strip():
-                try:
-                    obj = json.loads(line)
-                except (json.JSONDecodeError, RecursionError):
-                    raise RagError(f"{p} line {n}: not a JSON object.") from None
+                obj = parse_json(line, source=f"{p} line {n}", error=RagError)
                 text = obj.get("text", obj.get("command")) if isinstance(obj, dict) else None
                 if not isinstance(text, str):
                     raise RagError(f"{p} line {n}: no 'text' field.")
-                out.append(text)
-        return out
-    if suffix in (".csv", ".tsv"):
-        reader = csv.DictReader(raw.splitlines(), delimiter="\t" if suffix == ".tsv" else ",")
-        col = next((c for c in ("text", "command") if c in (reader.fieldnames or [])), None)
+                out.append((n, text))
+    elif suffix in (".csv", ".tsv"):
+        header, rows = read_csv(raw, source=str(p), error=RagError, delimiter="\t" if suffix == ".tsv" else ",")
+        col = next((c for c in ("text", "command") if c in header), None)
         if col is None:
-            raise RagError(f"{p}: no 'text' column; columns: {', '.join(reader.fieldnames or [])}.")
-        return [row[col] or "" for row in reader]
-    return [line for line in raw.splitlines() if line.strip()]
+            raise RagError(f"{p}: no 'text' column; columns: {', '.join(header)}.")
+        out = [(n, row.get(col) or "") for n, row in rows]
+    else:
+        out = [(n, line) for n, line in enumerate(raw.splitlines(), start=1) if line.strip()]
+    for n, text in out:
+        check_command(text, where=f"{p} line {n}")
+    return [text for _, text in out]
 
 
 def _passenger_turn(
@@ -890,7 +905,7 @@ def classify(
     fallback: Annotated[
         bool, typer.Option("--fallback", help="Fall back to the embedded backend if the LLM fails.")
     ] = False,
-    timeout: Annotated[float, typer.Option(min=0.1, callback=finite, help="LLM request timeout [s].")] = 30.0,
+    timeout: Annotated[float, typer.Option(callback=number_in(0.1), help="LLM request timeout [s], >= 0.1.")] = 30.0,
     explain: Annotated[bool, typer.Option("--explain", help="Show the retrieved examples and scores.")] = False,
     passenger: Annotated[
         str | None, typer.Option(help="A passenger id: the command is a turn (request or feedback) of their profile.")
@@ -904,12 +919,12 @@ def classify(
     them by a step (docs/personalisation.md)."""
     from lcpersona.errors import RagError
     from lcpersona.files import check_output_file
+    from lcpersona.rag.abstain import check_command
 
     if passenger is not None:
         if input is not None:
             raise RagError("--passenger takes one command at a time (a turn), not --input.")
-        if text is None or not text.strip():
-            raise RagError('The command is empty; give a sentence such as "that was too abrupt".')
+        check_command(text, example="that was too abrupt")
         result = _passenger_turn(passenger, text, backend, mode, model, base_url, k, fallback, timeout)
         data = {"text": text, **(result.interpretation.as_dict(explain=explain) if result.interpretation else {}),
                 "passenger": {"id": passenger, **result.as_dict()}}  # fmt: skip
@@ -923,8 +938,7 @@ def classify(
     if output:
         check_output_file(output)
     if input is None:
-        if text is None or not text.strip():
-            raise RagError('The command is empty; give a sentence such as "I\'m late for my flight".')
+        check_command(text)
         clf = _interpreter(backend, mode, model, base_url, k, fallback, timeout, single=True)
         try:
             res = clf.classify(text)
@@ -979,7 +993,7 @@ def eval(
     ] = "explicit,mixed,implicit",
     limit: Annotated[int | None, typer.Option(min=1, help="Only the first N commands of each set.")] = None,
     out: Annotated[str, typer.Option(help="Folder for eval.csv and the confusion matrices.")] = "eval-out",
-    timeout: Annotated[float, typer.Option(min=0.1, callback=finite, help="LLM request timeout [s].")] = 60.0,
+    timeout: Annotated[float, typer.Option(callback=number_in(0.1), help="LLM request timeout [s], >= 0.1.")] = 60.0,
     feedback: Annotated[
         bool, typer.Option("--feedback", help="Score the feedback-turn recogniser instead (eval and blind sets).")
     ] = False,
@@ -1174,7 +1188,7 @@ def rag_generate(
     n: Annotated[int, typer.Option(min=1, help="Configurations to generate.")] = 30,
     seed: Annotated[int, typer.Option(min=0)] = 0,
     out: Annotated[str, typer.Option(help="Output folder (accepted/ambiguous/rejected .jsonl).")] = "rag-generated",
-    timeout: Annotated[float, typer.Option(min=0.1, callback=finite, help="LLM request timeout [s].")] = 120.0,
+    timeout: Annotated[float, typer.Option(callback=number_in(0.1), help="LLM request timeout [s], >= 0.1.")] = 120.0,
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
     """Generate commands with question, answer and validation agents (resumable, de-duplicated).

@@ -13,7 +13,10 @@ non-UTF-8 or empty file into one error naming the file and what was wrong.
 from __future__ import annotations
 
 import contextlib
+import csv
 import errno
+import io
+import json
 import os
 import re
 import tempfile
@@ -33,7 +36,9 @@ __all__ = [
     "describe_os_error",
     "mask_secrets",
     "mask_url",
+    "parse_json",
     "prepare_output_dir",
+    "read_csv",
     "read_text",
     "save_figure",
 ]
@@ -162,6 +167,60 @@ def read_text(path: str | Path, *, what: str, error: type[E], allow_empty: bool 
     if not allow_empty and not text.strip():
         raise error(f"{p}: {what} is empty.")
     return text
+
+
+class _JSONRefusalError(ValueError):
+    pass
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _JSONRefusalError(f"duplicate key {key!r}")
+        out[key] = value
+    return out
+
+
+def _no_constant(name: str) -> Any:
+    raise _JSONRefusalError(f"{name} is not a JSON number")
+
+
+def parse_json(text: str, *, source: str, error: type[E]) -> Any:
+    """``json.loads(text)`` for a user's file, strict: a key given twice in one object, NaN or
+    Infinity (not JSON), an integer of more than 4,300 digits, or nesting deeper than Python's
+    recursion limit is one ``error`` naming the file, as is a syntax error (with its line)."""
+    try:
+        return json.loads(text, object_pairs_hook=_no_duplicates, parse_constant=_no_constant)
+    except json.JSONDecodeError as exc:
+        raise error(f"{source}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}).") from None
+    except RecursionError:
+        raise error(f"{source}: not valid JSON (nested too deeply).") from None
+    except _JSONRefusalError as exc:
+        raise error(f"{source}: not valid JSON ({exc}).") from None
+    except ValueError as exc:  # int_max_str_digits
+        raise error(f"{source}: not valid JSON ({str(exc).split(':')[0]}).") from None
+
+
+def read_csv(
+    text: str, *, source: str, error: type[E], delimiter: str = ","
+) -> tuple[list[str], list[tuple[int, dict[str, str]]]]:
+    """The header and the records (each with its line number) of a CSV text; a malformed file
+    (a field over the CSV module's 131,072 characters, a NUL, an unclosed quote) is one ``error``
+    naming the line."""
+    reader = csv.DictReader(io.StringIO(text, newline=""), delimiter=delimiter)
+    rows: list[tuple[int, dict[str, str]]] = []
+    try:
+        header = list(reader.fieldnames or [])
+        for rec in reader:
+            rows.append((reader.line_num, rec))
+    except csv.Error as exc:  # raised before the line count moves on to the bad record
+        line = reader.line_num + 1
+        what = str(exc)
+        if "field larger than field limit" in what:
+            what = f"a field is longer than {csv.field_size_limit():,} characters"
+        raise error(f"{source} line {line}: not a valid CSV ({what}).") from None
+    return header, rows
 
 
 _USERINFO = re.compile(r"(?P<scheme>[a-zA-Z][a-zA-Z0-9+.-]*://)(?P<user>[^/@\s:]*)(?::[^/@\s]*)?@")

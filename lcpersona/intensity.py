@@ -185,15 +185,11 @@ class IntensityDial:
         """Read a dial written by :meth:`save` (``"derived"`` gives the shipped one)."""
         if str(path) == "derived":
             return derived_dial()
-        from lcpersona.files import read_text
+        from lcpersona.files import parse_json, read_text
 
         p = Path(path)
         text = read_text(p, what="the intensity dial", error=ParameterError)
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ParameterError(f"{p}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}).") from None
-        return cls.from_dict(data, source=str(p))
+        return cls.from_dict(parse_json(text, source=str(p), error=ParameterError), source=str(p))
 
 
 def fit_dial(samples: Any, *, source: str = "sweep", alpha: float = DEFAULT_ALPHA) -> IntensityDial:

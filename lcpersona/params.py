@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from lcpersona.errors import ParameterError
+from lcpersona.validation import shown, to_float
 
 __all__ = [
     "PAPER_TABLE",
@@ -35,6 +36,7 @@ __all__ = [
     "Style",
     "StyleParams",
     "StyleTable",
+    "admissible_range",
     "derived_table",
 ]
 
@@ -103,14 +105,25 @@ class ParamRange:
         return tuple(round(self.low + i * step, 12) for i in range(n))
 
 
-# (low, high, inclusive) of what construction accepts: the physical validity, not the sweep range.
-_Bound = tuple[float, float, bool, bool]
-_NONNEG: _Bound = (0.0, math.inf, True, False)
+#: How far outside the paper's sweep range (``SWEEP_RANGES``) a parameter may be set. A weight may
+#: be 0 (the term off) or within a factor 100 of its sweep range; ``delta_adc`` in [0, 10 x 1.0 m];
+#: ``dl_max`` within a factor 10 of [0.4, 4]; the acceleration bounds between 0.25 and 15 m/s^2
+#: (the sweep's 2.5-3 m/s^2 a factor 10 softer, and 1.5 g harder). Beyond these OSQP stops
+#: converging in the speed or path QP (weights of 1e300 or 1e-300 put 400 of 401 cycles on the
+#: fallback, measured) or the value has no physical meaning on a road; such a file is refused.
+#: ``w_ddl`` and ``w_dddl`` may not both be 0 (the path QP then runs OSQP to its iteration limit
+#: in every cycle: a 60 s drive took over 100 s and planned nothing).
+WEIGHT_FACTOR = 100.0
+BOUND_FACTOR = 10.0
+MAX_ACCEL = 15.0
+
+# (low, high, low_closed, high_closed, zero_allowed) of what construction accepts
+_Bound = tuple[float, float, bool, bool, bool]
 
 
 @dataclass(frozen=True, kw_only=True)
 class StyleParams:
-    """The 12 personalised planning parameters.
+    """The 12 personalised planning parameters (each within :func:`admissible_range`).
 
     Speed QP (piecewise-jerk speed optimizer, knots every dt = 0.1 s):
 
@@ -146,27 +159,38 @@ class StyleParams:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(f"The {f.name!r} parameter of StyleParams must be a float. Got {value!r} instead.")
-            low, high, low_closed, high_closed = _VALID[f.name]
-            ok = math.isfinite(value)
+                raise ParameterError(
+                    f"The {f.name!r} parameter of StyleParams must be a float. Got {shown(value)} instead."
+                )
+            low, high, low_closed, high_closed, zero = _VALID[f.name]
+            try:
+                ok = math.isfinite(value)
+            except OverflowError:  # an integer of hundreds of digits
+                ok = False
             ok = ok and (value >= low if low_closed else value > low)
             ok = ok and (value <= high if high_closed else value < high)
-            if not ok:
+            if not ok and not (zero and value == 0.0):
                 lo = ("[" if low_closed else "(") + _fmt(low)
                 hi = _fmt(high) + ("]" if high_closed else ")")
                 raise ParameterError(
                     f"The {f.name!r} parameter of StyleParams must be a float in the range "
-                    f"{lo}, {hi}. Got {value!r} instead."
+                    f"{lo}, {hi}{' or 0' if zero else ''}. Got {shown(value)} instead."
                 )
             object.__setattr__(self, f.name, float(value))
+        if self.w_ddl == 0.0 and self.w_dddl == 0.0:  # measured: the path QP then never converges
+            raise ParameterError(
+                "The 'w_ddl' and 'w_dddl' parameters of StyleParams cannot both be 0: the path QP "
+                "needs a curvature or a curvature-rate weight. Got 0 and 0."
+            )
 
     def to_dict(self) -> dict[str, float]:
         """The 12 parameters by name, in the paper's column order."""
         return {name: float(getattr(self, name)) for name in PARAM_NAMES}
 
     @classmethod
-    def from_mapping(cls, data: Mapping[str, Any], *, source: str = "parameters") -> StyleParams:
-        """Build from a mapping with exactly the 12 names; raise :class:`ParameterError` otherwise."""
+    def from_mapping(cls, data: Mapping[str, Any], *, source: str = "parameters", strings: bool = False) -> StyleParams:
+        """Build from a mapping with exactly the 12 names; raise :class:`ParameterError` otherwise.
+        Values are numbers; numeric strings only with ``strings=True`` (a CSV has no other kind)."""
         missing = [n for n in PARAM_NAMES if n not in data]
         unknown = sorted(k for k in data if k not in PARAM_NAMES)
         if missing:
@@ -177,18 +201,20 @@ class StyleParams:
             raise ParameterError(
                 f"{source}: unknown parameter(s) {', '.join(unknown)}; expected: {', '.join(PARAM_NAMES)}."
             )
+        pre = "" if source == "parameters" else f"{source}: "
         values: dict[str, float] = {}
         for name in PARAM_NAMES:
             raw = data[name]
             try:
-                if isinstance(raw, bool):
-                    raise TypeError("a boolean is not a number")
-                values[name] = float(raw)
-            except (TypeError, ValueError):
+                values[name] = to_float(raw, strings=strings)
+            except ValueError as exc:
                 raise ParameterError(
-                    f"The {name!r} parameter of StyleParams must be a float. Got {raw!r} instead."
+                    f"{pre}The {name!r} parameter of StyleParams must be a float; {exc}. Got {shown(raw)} instead."
                 ) from None
-        return cls(**values)
+        try:
+            return cls(**values)
+        except ParameterError as exc:
+            raise ParameterError(f"{pre}{exc}") from None
 
     @classmethod
     def load(cls, path: str | Path) -> StyleParams:
@@ -222,21 +248,6 @@ PARAM_NAMES: tuple[str, ...] = (
     "w_l", "w_dl", "w_ddl", "w_dddl", "delta_adc", "dl_max",
 )  # fmt: skip
 
-_VALID: dict[str, _Bound] = {
-    "w_s": _NONNEG,
-    "w_v": _NONNEG,
-    "w_a": _NONNEG,
-    "w_j": _NONNEG,
-    "a_min": (-math.inf, 0.0, False, False),
-    "a_max": (0.0, math.inf, False, False),
-    "w_l": _NONNEG,
-    "w_dl": _NONNEG,
-    "w_ddl": _NONNEG,
-    "w_dddl": _NONNEG,
-    "delta_adc": _NONNEG,
-    "dl_max": (0.0, math.inf, False, False),
-}
-
 #: The paper's sweep ranges (Table "Personalized Parameter Space"), in each parameter's unit.
 SWEEP_RANGES: dict[str, ParamRange] = {
     "w_s": ParamRange(0.6, 1.2),
@@ -251,6 +262,26 @@ SWEEP_RANGES: dict[str, ParamRange] = {
     "w_dddl": ParamRange(3000.0, 50000.0),
     "delta_adc": ParamRange(0.3, 1.0),
     "dl_max": ParamRange(0.4, 4.0),
+}
+
+
+def _weight(name: str) -> _Bound:
+    r = SWEEP_RANGES[name]
+    return (r.low / WEIGHT_FACTOR, r.high * WEIGHT_FACTOR, True, True, True)
+
+
+_VALID: dict[str, _Bound] = {
+    **{n: _weight(n) for n in ("w_s", "w_v", "w_a", "w_j", "w_l", "w_dl", "w_ddl", "w_dddl")},
+    "a_min": (-MAX_ACCEL, -0.25, True, True, False),
+    "a_max": (0.25, MAX_ACCEL, True, True, False),
+    "delta_adc": (0.0, SWEEP_RANGES["delta_adc"].high * BOUND_FACTOR, True, True, False),
+    "dl_max": (
+        SWEEP_RANGES["dl_max"].low / BOUND_FACTOR,
+        SWEEP_RANGES["dl_max"].high * BOUND_FACTOR,
+        True,
+        True,
+        False,
+    ),
 }
 
 
@@ -402,20 +433,21 @@ class StyleTable(Mapping[Key, StyleParams]):
 
     @classmethod
     def _from_csv(cls, text: str, *, source: str) -> StyleTable:
-        reader = csv.DictReader(io.StringIO(text))
-        header = reader.fieldnames or []
+        from lcpersona.files import read_csv
+
+        header, records = read_csv(text, source=source, error=ParameterError)
         need = ["style", "level", *PARAM_NAMES]
         missing = [c for c in need if c not in header]
         if missing:
             raise ParameterError(f"{source}: missing column(s) {', '.join(missing)}; expected: {', '.join(need)}.")
         rows: dict[Key, StyleParams] = {}
         kpis: dict[Key, dict[str, float]] = {}
-        for i, rec in enumerate(reader):
+        for i, (_, rec) in enumerate(records):
             where = f"{source} row {i + 1}"
             key = (_parse_in(Style.parse, rec["style"], where), _parse_in(Level.parse, rec["level"], where))
             if key in rows:
                 raise ParameterError(f"{where}: duplicate row {key[0].value} {key[1].value}.")
-            rows[key] = _params_in({n: rec[n] for n in PARAM_NAMES}, where)
+            rows[key] = _params_in({n: rec[n] for n in PARAM_NAMES}, where, strings=True)
             extra = {k: float(v) for k, v in rec.items() if k not in need and k is not None and _is_number(v)}
             if extra:
                 kpis[key] = extra
@@ -431,34 +463,33 @@ def _parse_in(parser: Any, value: Any, where: str) -> Any:
         raise ParameterError(f"{where}: {exc}") from None
 
 
-def _params_in(data: Mapping[str, Any], where: str) -> StyleParams:
+def _params_in(data: Mapping[str, Any], where: str, *, strings: bool = False) -> StyleParams:
     try:
-        return StyleParams.from_mapping(data, source=where)
+        return StyleParams.from_mapping(data, source=where, strings=strings)
     except ParameterError as exc:
         msg = str(exc)
         raise ParameterError(msg if msg.startswith(where) else f"{where}: {msg}") from None
 
 
 def _is_number(v: Any) -> bool:
-    if isinstance(v, bool):
-        return False
     try:
-        float(v)
-    except (TypeError, ValueError):
+        return math.isfinite(to_float(v, strings=True))
+    except ValueError:
         return False
-    return True
 
 
 def _read_json(p: Path) -> Any:
-    from lcpersona.files import read_text
+    from lcpersona.files import parse_json, read_text
 
-    text = read_text(p, what="the file", error=ParameterError)
-    try:
-        return json.loads(text)
-    except RecursionError:
-        raise ParameterError(f"{p}: not valid JSON (nested too deeply).") from None
-    except json.JSONDecodeError as exc:
-        raise ParameterError(f"{p}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}).") from None
+    return parse_json(read_text(p, what="the file", error=ParameterError), source=str(p), error=ParameterError)
+
+
+def admissible_range(name: str) -> tuple[float, float, bool]:
+    """``(low, high, zero_allowed)``: the closed range a parameter may take (see WEIGHT_FACTOR)."""
+    if name not in _VALID:
+        raise ParameterError(f"Unknown parameter {name!r}; expected one of: {', '.join(PARAM_NAMES)}.")
+    low, high, _, _, zero = _VALID[name]
+    return low, high, zero
 
 
 def derived_table() -> StyleTable:

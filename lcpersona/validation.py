@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["check_finite", "check_range", "is_number"]
+__all__ = ["check_finite", "check_range", "is_number", "shown", "to_float"]
 
 
 def is_number(value: Any) -> bool:
@@ -55,3 +55,31 @@ def check_finite(owner: str, obj: object, names: tuple[str, ...], error: type[Ex
         value = getattr(obj, name)
         if not (is_number(value) and math.isfinite(value)):
             raise error(f"{owner}.{name} must be a finite number. Got {value!r} instead.")
+
+
+def shown(value: Any, limit: int = 40) -> str:
+    """``repr(value)`` short enough for a one-line message: a 400-digit integer becomes
+    "an integer of 400 digits", a long string its start and its length."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**18:
+        return f"an integer of {len(str(abs(value)))} digits"
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    size = f"{len(value):,} characters" if isinstance(value, str) else f"{len(text):,} characters shown"
+    return f"{text[: limit - 8]}... ({size})"
+
+
+def to_float(raw: Any, *, strings: bool = False) -> float:
+    """``raw`` as a float, or ``ValueError`` saying why not: booleans are not numbers, a string
+    is a number only where the file format has no other kind (``strings=True``: CSV), and an
+    integer too large for a float (hundreds of digits) is refused rather than overflowing."""
+    if isinstance(raw, bool):
+        raise ValueError("a boolean is not a number")
+    if isinstance(raw, str) and not strings:
+        raise ValueError("a quoted string is not a number, write it without quotes")
+    if not isinstance(raw, (int, float, str)):
+        raise ValueError(f"a {type(raw).__name__} is not a number")
+    try:
+        return float(raw)
+    except OverflowError:
+        raise ValueError("too large for a float") from None

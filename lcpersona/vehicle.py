@@ -26,7 +26,7 @@ class VehicleParams:
         max_steer_wheel_angle: steering-wheel angle limit [rad].
         max_steer_wheel_rate: steering-wheel rate limit [rad/s].
         max_acceleration: longitudinal acceleration limit [m/s^2].
-        max_deceleration: longitudinal deceleration limit, a negative number [m/s^2].
+        max_deceleration: longitudinal deceleration limit, in [-15, 0) [m/s^2] (the limit of a_min).
     """
 
     wheel_base: float = 2.8448
@@ -43,8 +43,8 @@ class VehicleParams:
                      "max_steer_wheel_rate", "max_acceleration"):  # fmt: skip
             check_range("VehicleParams", name, getattr(self, name), low=0.0, high=math.inf, low_open=True,
                         high_open=True, error=ParameterError)  # fmt: skip
-        check_range("VehicleParams", "max_deceleration", self.max_deceleration, low=-math.inf, high=0.0,
-                    low_open=True, high_open=True, error=ParameterError)  # fmt: skip
+        check_range("VehicleParams", "max_deceleration", self.max_deceleration, low=-15.0, high=0.0,
+                    low_open=False, high_open=True, error=ParameterError)  # fmt: skip
 
     @property
     def center_offset(self) -> float:

@@ -108,7 +108,7 @@ CASES: list[Case] = [
     ("input latin-1", lambda t: ["classify", "--input", _file(t, "c.txt", LATIN1)], "is not UTF-8 text"),
     ("input empty", lambda t: ["classify", "--input", _file(t, "c.txt", b"")], "is empty"),
     ("input blank lines", lambda t: ["classify", "--input", _file(t, "c.txt", b"\n \n")], "is empty"),
-    ("input jsonl garbage", lambda t: ["classify", "--input", _file(t, "c.jsonl", b"{oops\n")], "not a JSON object"),
+    ("input jsonl garbage", lambda t: ["classify", "--input", _file(t, "c.jsonl", b"{oops\n")], "not valid JSON (line 1"),
     ("input missing", lambda t: ["classify", "--input", str(t / "none.txt")], "No such file or directory"),
     ("output in /proc", lambda t: ["classify", "--input", _file(t, "c.txt", b"hurry up\n"), "--output",
                                    "/proc/lcp/out.jsonl"], "does not exist"),

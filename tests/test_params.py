@@ -8,43 +8,42 @@ from pathlib import Path
 import pytest
 
 from lcpersona.errors import ParameterError
-from lcpersona.params import PAPER_TABLE, PARAM_NAMES, SWEEP_RANGES, Level, ParamRange, Style, StyleParams, StyleTable
+from lcpersona.params import (
+    PAPER_TABLE,
+    PARAM_NAMES,
+    SWEEP_RANGES,
+    Level,
+    ParamRange,
+    Style,
+    StyleParams,
+    StyleTable,
+    admissible_range,
+)
 
 NORMAL_L1 = PAPER_TABLE[(Style.NORMAL, Level.L1)]
+
+
+def _msg(field: str, interval: str, got: str) -> str:
+    return f"The {field!r} parameter of StyleParams must be a float in the range {interval}. Got {got} instead."
 
 
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
-        ("w_v", -1.0, "The 'w_v' parameter of StyleParams must be a float in the range [0, inf). Got -1.0 instead."),
-        (
-            "w_dddl",
-            -0.5,
-            "The 'w_dddl' parameter of StyleParams must be a float in the range [0, inf). Got -0.5 instead.",
-        ),
-        ("a_min", 0.0, "The 'a_min' parameter of StyleParams must be a float in the range (-inf, 0). Got 0.0 instead."),
-        ("a_min", 1.5, "The 'a_min' parameter of StyleParams must be a float in the range (-inf, 0). Got 1.5 instead."),
-        ("a_max", 0.0, "The 'a_max' parameter of StyleParams must be a float in the range (0, inf). Got 0.0 instead."),
-        (
-            "a_max",
-            -2.0,
-            "The 'a_max' parameter of StyleParams must be a float in the range (0, inf). Got -2.0 instead.",
-        ),
-        (
-            "dl_max",
-            0.0,
-            "The 'dl_max' parameter of StyleParams must be a float in the range (0, inf). Got 0.0 instead.",
-        ),
-        (
-            "delta_adc",
-            -0.1,
-            "The 'delta_adc' parameter of StyleParams must be a float in the range [0, inf). Got -0.1 instead.",
-        ),
-        (
-            "w_l",
-            float("nan"),
-            "The 'w_l' parameter of StyleParams must be a float in the range [0, inf). Got nan instead.",
-        ),
+        ("w_v", -1.0, _msg("w_v", "[0.1, 3000] or 0", "-1.0")),
+        ("w_v", 1e300, _msg("w_v", "[0.1, 3000] or 0", "1e+300")),
+        ("w_v", 1e-300, _msg("w_v", "[0.1, 3000] or 0", "1e-300")),
+        ("w_dddl", -0.5, _msg("w_dddl", "[30, 5e+06] or 0", "-0.5")),
+        ("a_min", 0.0, _msg("a_min", "[-15, -0.25]", "0.0")),
+        ("a_min", 1.5, _msg("a_min", "[-15, -0.25]", "1.5")),
+        ("a_min", -20.0, _msg("a_min", "[-15, -0.25]", "-20.0")),
+        ("a_max", 0.0, _msg("a_max", "[0.25, 15]", "0.0")),
+        ("a_max", -2.0, _msg("a_max", "[0.25, 15]", "-2.0")),
+        ("dl_max", 0.0, _msg("dl_max", "[0.04, 40]", "0.0")),
+        ("delta_adc", -0.1, _msg("delta_adc", "[0, 10]", "-0.1")),
+        ("delta_adc", 11.0, _msg("delta_adc", "[0, 10]", "11.0")),
+        ("w_l", float("nan"), _msg("w_l", "[0.001, 400] or 0", "nan")),
+        ("w_l", 10**400, _msg("w_l", "[0.001, 400] or 0", "an integer of 401 digits")),
     ],
 )
 def test_invalid_parameter_names_field_range_and_value(field: str, value: float, message: str) -> None:
@@ -53,9 +52,32 @@ def test_invalid_parameter_names_field_range_and_value(field: str, value: float,
     assert str(info.value) == message
 
 
+def test_admissible_ranges_are_the_sweep_ranges_widened_by_the_stated_factors() -> None:
+    for name, r in SWEEP_RANGES.items():
+        low, high, zero = admissible_range(name)
+        assert low <= r.low and r.high <= high
+        if name.startswith("w_"):
+            assert (low, high, zero) == pytest.approx((r.low / 100, r.high * 100, True))
+    assert admissible_range("dl_max") == pytest.approx((0.04, 40.0, False))
+    # every shipped row lies inside
+    for table in (PAPER_TABLE, StyleTable.load("derived")):
+        assert len(table) == 9
+
+
+def test_the_path_qp_needs_a_curvature_weight() -> None:
+    NORMAL_L1.replace(w_ddl=0.0)  # one of the two is enough
+    NORMAL_L1.replace(w_dddl=0.0)
+    with pytest.raises(ParameterError, match=r"'w_ddl' and 'w_dddl' parameters of StyleParams cannot both be 0"):
+        NORMAL_L1.replace(w_ddl=0.0, w_dddl=0.0)
+
+
 def test_non_numeric_parameter_is_rejected() -> None:
-    with pytest.raises(ParameterError, match=r"The 'w_s' parameter of StyleParams must be a float. Got 'x' instead."):
+    with pytest.raises(ParameterError, match=r"The 'w_s' parameter of StyleParams must be a float; a quoted string"):
         StyleParams.from_mapping({**NORMAL_L1.to_dict(), "w_s": "x"})
+    # a CSV has only strings: there a numeric string is a number, a word is not
+    assert StyleParams.from_mapping({**NORMAL_L1.to_dict(), "w_s": "0.7"}, strings=True).w_s == 0.7
+    with pytest.raises(ParameterError, match=r"must be a float in the range .* Got nan instead"):
+        StyleParams.from_mapping({**NORMAL_L1.to_dict(), "w_s": "nan"}, strings=True)
 
 
 def test_boundary_values_are_accepted() -> None:
@@ -126,7 +148,7 @@ def test_csv_row_with_bad_value_names_row_and_field(tmp_path: Path) -> None:
     with pytest.raises(ParameterError) as info:
         StyleTable.load(path)
     assert str(info.value) == (
-        f"{path} row 2: The 'a_max' parameter of StyleParams must be a float in the range (0, inf). Got -1.0 instead."
+        f"{path} row 2: The 'a_max' parameter of StyleParams must be a float in the range [0.25, 15]. Got -1.0 instead."
     )
 
 

@@ -11,9 +11,7 @@ A design is reproducible from (kind, arguments, seed); :func:`design_hash` finge
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import itertools
 import json
 import math
@@ -25,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from lcpersona.errors import DatasetError, ParameterError
-from lcpersona.files import read_text
+from lcpersona.files import parse_json, read_csv, read_text
 from lcpersona.params import PARAM_NAMES, SWEEP_RANGES, ParamRange, StyleParams
 
 __all__ = [
@@ -207,20 +205,15 @@ def read_design(path: str | Path) -> Design:
     text = read_text(p, what="the design file", error=DatasetError)
     rows: list[dict[str, Any]]
     if suffix == ".csv":
-        reader = csv.DictReader(io.StringIO(text))
-        missing = [n for n in PARAM_NAMES if n not in (reader.fieldnames or [])]
+        header, records = read_csv(text, source=str(p), error=DatasetError)
+        missing = [n for n in PARAM_NAMES if n not in header]
         if missing:
             raise DatasetError(
                 f"{p}: missing column(s) {', '.join(missing)}; a design needs: {', '.join(PARAM_NAMES)}."
             )
-        rows = list(reader)
+        rows = [rec for _, rec in records]
     else:
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise DatasetError(f"{p}: not valid JSON (line {exc.lineno}: {exc.msg}).") from None
-        except RecursionError:
-            raise DatasetError(f"{p}: not valid JSON (nested too deeply).") from None
+        data = parse_json(text, source=str(p), error=DatasetError)
         got = data.get("samples") if isinstance(data, dict) else data
         if not isinstance(got, list):
             raise DatasetError(f"{p}: expected a list of parameter objects (or {{'samples': [...]}}).")
@@ -235,7 +228,9 @@ def read_design(path: str | Path) -> Design:
         where = f"{p} sample {i}"
         try:
             samples.append(
-                StyleParams.from_mapping({k: row[k] for k in row if k in PARAM_NAMES}, source=where).to_dict()
+                StyleParams.from_mapping(
+                    {k: row[k] for k in row if k in PARAM_NAMES}, source=where, strings=suffix == ".csv"
+                ).to_dict()
             )
         except ParameterError as exc:
             msg = str(exc)

@@ -27,10 +27,23 @@ import unicodedata
 
 import numpy as np
 
-__all__ = ["OOD_QUANTILE", "SAFE_LEVEL", "SAFE_STYLE", "check_text", "domain_threshold"]
+from lcpersona.errors import RagError
+
+__all__ = [
+    "MAX_COMMAND_CHARS",
+    "OOD_QUANTILE",
+    "SAFE_LEVEL",
+    "SAFE_STYLE",
+    "check_command",
+    "check_text",
+    "domain_threshold",
+]
 
 SAFE_STYLE = "normal"
 SAFE_LEVEL = "L2"
+#: the longest command interpreted: a spoken request is a sentence or two (the MiniLM encoder reads
+#: 256 word pieces, about 1,000 characters of English); a longer text is refused, not truncated
+MAX_COMMAND_CHARS = 1000
 OOD_QUANTILE = 0.005
 _WORD = re.compile(r"[^\W\d_]{2,}", re.UNICODE)
 #: function words per language (lower case): short, frequent, and not English words as well
@@ -109,3 +122,17 @@ def domain_threshold(vectors: np.ndarray, quantile: float = OOD_QUANTILE) -> flo
             block[r, start + r] = -1.0  # not itself
         best[start : start + block.shape[0]] = block.max(axis=1)
     return float(np.quantile(best, quantile))
+
+
+def check_command(text: object, *, example: str = "I'm late for my flight", where: str = "") -> str:
+    """``text`` if it is a command the interpreter takes: a string with a word in it and at most
+    :data:`MAX_COMMAND_CHARS` characters; else a :class:`RagError` naming what is allowed."""
+    pre = f"{where}: " if where else ""
+    if not isinstance(text, str) or not text.strip():
+        raise RagError(f'{pre}The command is empty; give a sentence such as "{example}".')
+    if len(text) > MAX_COMMAND_CHARS:
+        raise RagError(
+            f"{pre}The command has {len(text):,} characters; at most {MAX_COMMAND_CHARS:,} are allowed "
+            "(a spoken request is a sentence or two)."
+        )
+    return text

@@ -21,7 +21,7 @@ import numpy as np
 from lcpersona.errors import RagError
 from lcpersona.intensity import LEVEL_INTENSITY
 from lcpersona.params import Level, Style
-from lcpersona.rag.abstain import SAFE_LEVEL, SAFE_STYLE, check_text
+from lcpersona.rag.abstain import SAFE_LEVEL, SAFE_STYLE, check_command, check_text
 from lcpersona.rag.dataset import Command, load_rag_dataset
 from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.features import cue_features
@@ -252,9 +252,8 @@ class EmbeddedClassifier:
 
     def classify_batch(self, texts: Sequence[str]) -> list[Interpretation]:
         """Interpret many commands at once (one embedding pass, one search)."""
-        for t in texts:
-            if not t or not t.strip():
-                raise RagError('The command is empty; give a sentence such as "I\'m late for my flight".')
+        for i, t in enumerate(texts):
+            check_command(t, where=f"command {i + 1}" if len(texts) > 1 else "")
         t0 = time.perf_counter()
         vec = self.embedder.encode(texts)
         probs = self.probabilities(texts, vec)

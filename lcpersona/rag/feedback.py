@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from lcpersona.errors import RagError
+from lcpersona.rag.abstain import check_command
 from lcpersona.rag.dataset import load_rag_dataset
 from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.heads import TwoHeads, cached_heads, model_key
@@ -194,9 +195,8 @@ class FeedbackRecognizer:
         self.classes = self._heads.classes
 
     def recognise_batch(self, texts: Sequence[str], vectors: np.ndarray | None = None) -> list[Turn]:
-        for t in texts:
-            if not t or not t.strip():
-                raise RagError('The command is empty; give a sentence such as "that was too abrupt".')
+        for i, t in enumerate(texts):
+            check_command(t, example="that was too abrupt", where=f"command {i + 1}" if len(texts) > 1 else "")
         vec = self.embedder.encode(texts) if vectors is None else vectors
         probs = self._heads.predict_proba(texts, vec)
         out = []

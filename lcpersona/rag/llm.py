@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 from lcpersona.errors import LLMError, RagError
-from lcpersona.rag.abstain import check_text
+from lcpersona.rag.abstain import check_command, check_text
 from lcpersona.rag.backends import ChatBackend
 from lcpersona.rag.classifier import EmbeddedClassifier, Interpretation
 from lcpersona.rag.index import RagIndex
@@ -65,8 +65,7 @@ class LLMClassifier:
         self.use_schema = use_schema
 
     def classify(self, text: str) -> Interpretation:
-        if not text or not text.strip():
-            raise RagError('The command is empty; give a sentence such as "I\'m late for my flight".')
+        check_command(text)
         t0 = time.perf_counter()
         reason = check_text(text)
         vec = None

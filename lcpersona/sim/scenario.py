@@ -26,7 +26,6 @@ Speeds may be 0 (a stopped car; a standing start of the ego).
 from __future__ import annotations
 
 import functools
-import json
 import math
 import re
 import tomllib
@@ -38,8 +37,9 @@ from typing import Any
 import yaml
 
 from lcpersona.errors import ScenarioError
-from lcpersona.files import read_text
+from lcpersona.files import parse_json, read_text
 from lcpersona.sim.road import Road
+from lcpersona.validation import shown, to_float
 from lcpersona.vehicle import DEFAULT_VEHICLE
 
 __all__ = [
@@ -124,7 +124,7 @@ class Scenario:
 
 
 def _err(source: str, field_name: str, what: str, got: Any) -> ScenarioError:
-    return ScenarioError(f"{source}: '{field_name}' must be {what}. Got {got!r} instead.")
+    return ScenarioError(f"{source}: '{field_name}' must be {what}. Got {shown(got)} instead.")
 
 
 def _value(
@@ -146,7 +146,12 @@ def _value(
         return default
     v = data[key]
     kinds = (int,) if integer else (int, float)
-    if isinstance(v, bool) or not isinstance(v, kinds) or not math.isfinite(v) or not (lo <= v <= hi):
+    ok = not isinstance(v, bool) and isinstance(v, kinds)
+    try:
+        ok = ok and math.isfinite(to_float(v)) and lo <= v <= hi
+    except ValueError:  # an integer too large for a float
+        ok = False
+    if not ok:
         what = f"an integer in [{lo:g}, {hi:g}]" if integer else f"a number in [{lo:g}, {hi:g}]"
         raise _err(source, name, what, v)
     return v
@@ -287,15 +292,52 @@ def _check_overlaps(ego: EgoSpec, traffic: list[TrafficSpec], road: Road, source
 
 
 class _Loader(yaml.SafeLoader):
-    """YAML 1.1 with YAML 1.2's floats: ``1e3`` and ``1E-2`` are numbers, not strings."""
+    """YAML with YAML 1.2's core schema for scalars, and no silent overwrites.
+
+    - numbers: decimal integers and floats (``1e3`` is a float, as in YAML 1.2); YAML 1.1's hex,
+      octal, sexagesimal (``1:20`` = 80) and ``1_000`` forms stay strings, so ``duration: 0x14`` is
+      refused as "not a number" instead of read as 20;
+    - booleans: ``true`` / ``false`` only (YAML 1.1 reads ``no``, ``on`` and ``y`` as booleans);
+    - a key given twice in one mapping is an error naming the key and its line (PyYAML keeps the
+      last one silently).
+    """
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)  # type: ignore[no-untyped-call]
+            line = key_node.start_mark.line + 1
+            try:
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"duplicate key {shown(key)} (first on line {seen[key]})", key_node.start_mark
+                    )
+                seen[key] = line
+            except TypeError:  # an unhashable key: the base class says so
+                break
+        return super().construct_mapping(node, deep=deep)
+
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:  # type: ignore[override]
+        """Decimal, as in YAML 1.2 (PyYAML reads ``012`` as octal 10)."""
+        return int(str(self.construct_scalar(node)))  # type: ignore[no-untyped-call]
 
 
+_Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
+_SCALAR_TAGS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float", "tag:yaml.org,2002:bool")
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag not in _SCALAR_TAGS]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
+_Loader.add_implicit_resolver("tag:yaml.org,2002:int", re.compile(r"^[-+]?[0-9]+$"), list("-+0123456789"))
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(
-        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        r"""^(?:[-+]?(?:[0-9]+)\.[0-9]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9]+)(?:[eE][-+]?[0-9]+)
+        |[-+]?\.[0-9]+(?:[eE][-+]?[0-9]+)?
         |[-+]?\.(?:inf|Inf|INF)
         |\.(?:nan|NaN|NAN))$""",
         re.X,
@@ -305,7 +347,7 @@ _Loader.add_implicit_resolver(
 
 
 def load_yaml(text: str) -> Any:
-    """Parse YAML with :class:`_Loader` (safe; ``1e3`` is a float)."""
+    """Parse YAML with :class:`_Loader` (safe; YAML 1.2 numbers and booleans; no duplicate keys)."""
     return yaml.load(text, Loader=_Loader)
 
 
@@ -348,8 +390,8 @@ def load_scenario(path: str | Path) -> Scenario:
         elif suffix == ".toml":
             data = tomllib.loads(text)
         else:
-            data = json.loads(text)
-    except (yaml.YAMLError, tomllib.TOMLDecodeError, json.JSONDecodeError, RecursionError) as exc:
+            data = parse_json(text, source=str(p), error=ScenarioError)
+    except (yaml.YAMLError, tomllib.TOMLDecodeError, RecursionError) as exc:
         first = str(exc).strip().splitlines()[0]
         raise ScenarioError(f"{p}: not a valid {suffix[1:].upper()} file ({first}).") from None
     return _parse(data, str(p))

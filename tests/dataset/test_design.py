@@ -85,7 +85,7 @@ def test_bad_design_files_and_ranges(tmp_path: Path) -> None:
         read_design(tmp_path / "bad.json")
     assert str(info.value) == (
         f"{tmp_path / 'bad.json'} sample 1: The 'a_max' parameter of StyleParams must be a float in the range "
-        "(0, inf). Got -1.0 instead."
+        "[0.25, 15]. Got -1.0 instead."
     )
     with pytest.raises(DatasetError, match="unsupported design format '.txt'"):
         read_design(tmp_path / "x.txt")
