@@ -103,5 +103,6 @@ def test_drive_bad_params_file_is_one_line(tmp_path: Path) -> None:
     res = runner.invoke(app, ["drive", "--params", str(bad)])
     assert res.exit_code == 2
     assert res.output.strip() == (
-        f"Error: {bad}: The 'dl_max' parameter of StyleParams must be a float in the range [0.04, 40]. Got -1.0 instead."
+        f"Error: {bad}: The 'dl_max' parameter of StyleParams must be a float in the range [0.04, 40]. "
+        "Got -1.0 instead."
     )
