@@ -224,6 +224,9 @@ def read_csv(
 
 
 _USERINFO = re.compile(r"(?P<scheme>[a-zA-Z][a-zA-Z0-9+.-]*://)(?P<user>[^/@\s:]*)(?::[^/@\s]*)?@")
+#: ``user:secret@host`` with no scheme (``urlsplit`` then reads ``user`` as the scheme)
+#: (not an agent spec ``backend:model@http://...``, whose '@' is followed by a URL)
+_BARE_USERINFO = re.compile(r"(?<![^\s'\"(=,@])[^/@\s:'\"]+:[^/@\s'\"]*@(?![a-zA-Z][a-zA-Z0-9+.-]*://)(?=[^\s@]+)")
 _SECRET_PARAM = re.compile(r"(?i)\b(api[_-]?key|key|token|access[_-]?token|password|secret)=([^&\s\"']+)")
 _BEARER = re.compile(r"(?i)\b(bearer)\s+[A-Za-z0-9._~+/=-]{6,}")
 _KEYLIKE = re.compile(r"\b(sk|pk|rk)-[A-Za-z0-9_-]{8,}")
@@ -233,6 +236,7 @@ def mask_secrets(text: str) -> str:
     """``text`` with credentials masked: URL user-info, ``key=`` / ``token=`` query values, bearer
     tokens and ``sk-...``-style keys become ``***``."""
     out = _USERINFO.sub(lambda m: f"{m.group('scheme')}***@", text)
+    out = _BARE_USERINFO.sub("***@", out)
     out = _SECRET_PARAM.sub(lambda m: f"{m.group(1)}=***", out)
     out = _BEARER.sub(lambda m: f"{m.group(1)} ***", out)
     return _KEYLIKE.sub(lambda m: f"{m.group(1)}-***", out)

@@ -51,13 +51,13 @@ __all__ = [
 DEFAULT_STATE: tuple[Style, float] = (Style.NORMAL, 0.5)
 NORMAL_ENTRY = 0.5  # where a passenger lands in normal
 NORMAL_HALF_WIDTH = 0.2  # a step out of normal first crosses this much
-_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.@-]{0,63}$")
+_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.@-]{0,63}")  # whole string: fullmatch (a "$" admits a trailing newline)
 SCHEMA_VERSION = 1
 
 
 def check_passenger(passenger: str) -> str:
     """A passenger id: 1-64 letters, digits, ``_ . @ -`` (starting with a letter or digit)."""
-    if not isinstance(passenger, str) or not _ID.match(passenger):
+    if not isinstance(passenger, str) or not _ID.fullmatch(passenger):
         raise ProfileError(
             f"Bad passenger id {passenger!r}; allowed: 1-64 letters, digits, '_', '.', '@' or '-', "
             "starting with a letter or digit."

@@ -256,7 +256,10 @@ def load_commonroad(path: str | Path, *, planning_problem: int | None = None) ->
         )
     init = problems[pid].initial_state
     net = sc.lanelet_network
+    _check_time_step(sc.dt, p)
     x0, y0 = _point(init.position)
+    _check_state(p, "the planning problem's initial state", position=(x0, y0), velocity=init.velocity,
+                 orientation=init.orientation)  # fmt: skip
     found = net.find_lanelet_by_position([np.array([x0, y0])])[0]
     if not found:
         raise InteropError(f"{p}: the ego's initial position ({x0:.1f}, {y0:.1f}) is on no lanelet.")
@@ -314,6 +317,10 @@ def load_commonroad(path: str | Path, *, planning_problem: int | None = None) ->
     ref.seek(s0)
     dt = float(sc.dt)
     tracks = [_track(o, dt) for o in sc.dynamic_obstacles]
+    for tr in tracks:
+        bad = next((a for a in ("t", "x", "y", "yaw", "v") if not np.all(np.isfinite(getattr(tr, a)))), None)
+        if bad is not None:
+            raise InteropError(f"{p}: obstacle {tr.name[1:]} has a {_STATE_NAMES[bad]} that is not a finite number.")
     goal_end = 0
     for st in problems[pid].goal.state_list:
         ts = getattr(st, "time_step", None)
@@ -336,6 +343,36 @@ def load_commonroad(path: str | Path, *, planning_problem: int | None = None) ->
         route=tuple(int(ll.lanelet_id) for ll in chain), reference=tuple(int(ll.lanelet_id) for ll in refs),
         scenario_id=sc.scenario_id, planning_problem_id=int(pid), source=p, goal=problems[pid].goal,
     )  # fmt: skip
+
+
+#: what a CommonRoad file may give as the ego's initial speed: lcpersona's scenario range (0-250 km/h)
+MAX_INITIAL_SPEED = 250.0 / 3.6
+#: the longest time step a CommonRoad scenario may have [s] (the benchmark's are 0.1 s or 0.2 s)
+MAX_TIME_STEP = 1.0
+_STATE_NAMES = {"t": "time step", "x": "position", "y": "position", "yaw": "orientation", "v": "velocity"}
+
+
+def _check_time_step(dt: Any, p: Path) -> None:
+    try:
+        ok = math.isfinite(float(dt)) and 0.0 < float(dt) <= MAX_TIME_STEP
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InteropError(f"{p}: timeStepSize must be a number in (0, {MAX_TIME_STEP:g}] s. Got {dt!r} instead.")
+
+
+def _check_state(p: Path, what: str, *, position: tuple[float, float], velocity: Any, orientation: Any) -> None:
+    """The ego's initial state: a finite position and orientation, a speed in [0, 250 km/h]."""
+    if not all(math.isfinite(c) for c in position):
+        raise InteropError(f"{p}: {what} has a position that is not finite. Got {position!r}.")
+    lo, hi = _range(orientation)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise InteropError(f"{p}: {what} has an orientation that is not a finite number. Got {orientation!r}.")
+    v_lo, v_hi = _range(velocity)
+    if not all(math.isfinite(v) and 0.0 <= v <= MAX_INITIAL_SPEED for v in (v_lo, v_hi)):
+        raise InteropError(
+            f"{p}: {what} has velocity {velocity!r} m/s; allowed: 0 to {MAX_INITIAL_SPEED:.1f} m/s (250 km/h)."
+        )
 
 
 def _track(obstacle: Any, dt: float) -> _Track:
