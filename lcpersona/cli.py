@@ -863,12 +863,13 @@ def _passenger_turn(
     from lcpersona.rag.feedback import FeedbackRecognizer
 
     check_passenger(passenger)
-    clf = _interpreter(backend, mode, model, base_url, k, fallback, timeout, single=True)
-    try:
-        with ProfileStore() as store:
+    with ProfileStore() as store:  # checked first: an unwritable profile store fails before any model loads
+        store.check_writable()
+        clf = _interpreter(backend, mode, model, base_url, k, fallback, timeout, single=True)
+        try:
             return take_turn(store, passenger, text, interpreter=clf, recognizer=FeedbackRecognizer())
-    finally:
-        _close(clf)
+        finally:
+            _close(clf)
 
 
 def _format_turn(passenger: str, result: Any) -> str:

@@ -23,6 +23,7 @@ transaction, so two processes updating one passenger never lose a turn.
 from __future__ import annotations
 
 import json
+import os
 import re
 import sqlite3
 import time
@@ -180,6 +181,18 @@ class ProfileStore:
                 raise ProfileError(f"{self.path}: profile schema {row[0]}, this lcpersona reads {SCHEMA_VERSION}.")
         except sqlite3.DatabaseError as exc:
             raise ProfileError(f"{self.path}: not a profile database ({exc}).") from None
+
+    def check_writable(self) -> None:
+        """Raise :class:`ProfileError` now when a turn could not be stored (a read-only folder or
+        file), before a caller spends a minute loading the interpreter."""
+        for target in (self.path, self.path.parent):
+            if target.exists() and not os.access(target, os.W_OK):
+                raise ProfileError(f"{target}: the profile store is not writable; a turn cannot be recorded.")
+        try:
+            self._db.execute("BEGIN IMMEDIATE")
+            self._db.execute("ROLLBACK")
+        except sqlite3.DatabaseError as exc:
+            raise ProfileError(f"{self.path}: cannot update the profiles ({exc}).") from None
 
     def close(self) -> None:
         self._db.close()

@@ -10,8 +10,11 @@ Vectors of the two differ slightly (cosine >= 0.99), so every cache records the 
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -145,7 +148,7 @@ class OnnxMiniLMEmbedder:
         faster and with about 75 MB less peak memory."""
         import hashlib
 
-        from lcpersona.rag.index import model_cache_dir
+        from lcpersona.rag.index import model_cache_dir, warn_not_cached
 
         def options(level: Any) -> Any:
             opts = ort.SessionOptions()
@@ -172,13 +175,29 @@ class OnnxMiniLMEmbedder:
             except Exception:  # a damaged cache file: optimise again below
                 cached.unlink(missing_ok=True)
         opts = options(levels.ORT_ENABLE_EXTENDED)  # portable: no hardware-specific layouts in the file
-        tmp = cached.with_name(f".{cached.name}.{os.getpid()}.tmp")
+        tmp: Path | None = cached.with_name(f".{cached.name}.{os.getpid()}.tmp")
         try:
             cached.parent.mkdir(parents=True, exist_ok=True)
+            # a read-only or nearly full cache: optimise in memory every time (onnxruntime would
+            # fail half-way through the file and print its own retry banner)
+            room = shutil.disk_usage(cached.parent).free > 4 * model.stat().st_size + (16 << 20)
+            if not (os.access(cached.parent, os.W_OK) and room):
+                raise OSError("the cache folder is read-only or full")
             opts.optimized_model_filepath = str(tmp)
-        except OSError:
-            tmp = None  # type: ignore[assignment]  # an unwritable cache: optimise in memory every time
-        session = ort.InferenceSession(str(model), sess_options=opts, providers=["CPUExecutionProvider"])
+        except OSError as exc:
+            warn_not_cached("optimised MiniLM", exc)
+            tmp = None
+        try:
+            session = ort.InferenceSession(str(model), sess_options=opts, providers=["CPUExecutionProvider"])
+        except Exception as exc:  # onnxruntime has its own kinds (a full or read-only disk too)
+            if tmp is None:
+                raise
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
+            warn_not_cached("optimised MiniLM", str(exc).splitlines()[0])
+            opts = options(levels.ORT_ENABLE_EXTENDED)
+            session = ort.InferenceSession(str(model), sess_options=opts, providers=["CPUExecutionProvider"])
+            tmp = None
         if tmp is not None and tmp.is_file():
             try:
                 os.replace(tmp, cached)

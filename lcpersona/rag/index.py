@@ -38,6 +38,19 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("LCPERSONA_CACHE", Path.home() / ".cache" / "lcpersona"))
 
 
+_WARNED: set[str] = set()
+
+
+def warn_not_cached(what: str, reason: object) -> None:
+    """Say once per process that the cache cannot be written (then each artefact is built in
+    memory and only logged at debug level): an unwritable cache costs a rebuild, nothing else."""
+    if not _WARNED:
+        log.warning("the cache is not writable (%s): the models are built in memory in this run", reason)
+    else:
+        log.debug("the %s is not cached: %s", what, reason)
+    _WARNED.add(what)
+
+
 def model_cache_dir() -> Path:
     """``$LCPERSONA_MODELS`` or the cache folder: where derived model files are kept (the
     fine-tuned MiniLM, optimised ONNX graphs). They depend only on the data and the code, so
@@ -99,9 +112,9 @@ class RagIndex:
             with atomic_path(index_path) as tmp:
                 faiss.write_index(index.index, str(tmp))
             atomic_write_text(meta_path, json.dumps(want))
-        except (OutputError, OSError) as exc:
+        except (OutputError, OSError, RuntimeError) as exc:  # FAISS raises RuntimeError on a full disk
             # an unwritable cache costs the next start a rebuild, nothing else
-            log.warning("the RAG index is not cached: %s", exc)
+            warn_not_cached("RAG index", exc)
         return index
 
     def search(self, queries: Matrix, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -159,8 +172,8 @@ def cached(
         meta_path.unlink(missing_ok=True)
         save(value, data_path)
         atomic_write_text(meta_path, json.dumps(want))
-    except (OutputError, OSError) as exc:
-        log.warning("the %s is not cached: %s", what, exc)
+    except (OutputError, OSError, RuntimeError) as exc:
+        warn_not_cached(what, exc)
     return value
 
 
