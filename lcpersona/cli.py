@@ -1090,16 +1090,20 @@ def export_apollo(
     intensity: IntensityOption = None,
     dial: DialOption = "derived",
     table: Annotated[str | None, typer.Option(help="paper (default), derived, or a style table file.")] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace an Apollo .pb.txt the personalised fields cannot be merged into.")
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Write a parameter set as Apollo 9.0's configuration files: the piecewise-jerk speed and
-    lane-change path task configs (protobuf text) and the acceleration-bound gflags."""
+    lane-change path task configs (protobuf text) and the acceleration-bound gflags. Into an
+    Apollo checkout, the fields are merged into Apollo's own files (everything else kept)."""
     from lcpersona.intensity import select_params
     from lcpersona.interop.apollo import APOLLO_VERSION
     from lcpersona.interop.apollo import export_apollo as write
 
     sel = select_params(style, level=level, intensity=intensity, table=table, dial=dial)
-    files = write(sel.params, out, label=sel.label)
+    files = write(sel.params, out, label=sel.label, force=force)
     data = {"apollo_version": APOLLO_VERSION, "label": sel.label, "params": sel.params.to_dict(),
             "files": [str(f) for f in files]}  # fmt: skip
     if as_json:
@@ -1125,7 +1129,8 @@ def import_apollo(
         return
     typer.echo(f"{directory}: {cfg.label or 'Apollo configuration'}")
     for name, value in cfg.params.to_dict().items():
-        typer.echo(f"  {name:<10} {value:g}")
+        note = "  (not set in planning.conf: Apollo's default)" if name in cfg.defaults else ""
+        typer.echo(f"  {name:<10} {value:g}{note}")
 
 
 profile_app = typer.Typer(no_args_is_help=True, help="Passenger profiles: show, reset.")

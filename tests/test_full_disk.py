@@ -117,3 +117,30 @@ def test_sweep_outputs_on_a_full_disk_are_complete_or_absent(tmp_path: Path, mon
     assert len(pd.read_csv(out / "samples.csv")) == 12 and len(pd.read_parquet(out / "samples.parquet")) == 12
     summary = write_outputs(frame, analysis, out)  # with space again: everything, summary last
     assert json.loads((out / "summary.json").read_text()) == json.loads(json.dumps(summary))
+
+
+def test_apollo_export_on_a_full_disk_changes_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from lcpersona.interop.apollo import export_apollo
+    from lcpersona.params import PAPER_TABLE
+
+    with small_disk(tmp_path / "disk", "8k", monkeypatch) as disk:
+        (disk / "filler").write_bytes(b"x" * 5000)
+        with pytest.raises(OutputError, match=r"cannot write the Apollo export \(no space left on device\); "
+                                              r"nothing was changed\."):  # fmt: skip
+            export_apollo(PAPER_TABLE[("normal", "L2")], disk / "apollo")
+        assert [p.name for p in (disk / "apollo").iterdir()] == []  # no partial set, no staging folder
+
+
+def test_classify_with_the_cache_on_a_full_disk_warns_once(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The docs promise that an unwritable cache only costs a rebuild: a full disk included."""
+    import sys
+
+    with small_disk(tmp_path / "disk", "64k", monkeypatch) as disk:
+        env = {**os.environ, "LCPERSONA_CACHE": str(disk / "cache")}  # the shared model files stay
+        res = subprocess.run([sys.executable, "-m", "lcpersona", "classify", "--json", "take it easy, no rush"],
+                             capture_output=True, text=True, env=env, timeout=900, check=False)  # fmt: skip
+        assert res.returncode == 0, res.stderr[-2000:]
+        assert json.loads(res.stdout)["style"] == "conservative"
+        warnings = [ln for ln in res.stderr.splitlines() if "not writable" in ln or "not cached" in ln]
+        assert len(warnings) == 1 and "Traceback" not in res.stderr, res.stderr[-2000:]
+        assert not [p for p in disk.rglob("*.tmp")]

@@ -37,12 +37,16 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
+import re
+import shutil
+import tempfile
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from lcpersona.errors import InteropError, ParameterError
+from lcpersona.errors import InteropError, OutputError, ParameterError
 from lcpersona.params import PARAM_NAMES, StyleParams
 
 __all__ = [
@@ -60,6 +64,11 @@ SPEED_CONF = "modules/planning/tasks/piecewise_jerk_speed/conf/default_conf.pb.t
 LANE_CHANGE_PATH_CONF = "modules/planning/tasks/lane_change_path/conf/default_conf.pb.txt"
 PLANNING_CONF = "modules/planning/planning_component/conf/planning.conf"
 MANIFEST = "lcpersona_export.json"
+#: the first line of every file an export writes: a file that starts otherwise is not lcpersona's
+OWN_MARK = "# lcpersona export for Apollo"
+#: Apollo 9.0's defaults of the two flags (``planning_gflags.cc``), used by :func:`import_apollo`
+#: when a ``planning.conf`` (a stock checkout's) does not set them
+APOLLO_FLAG_DEFAULTS = {"a_min": -6.0, "a_max": 4.0}
 
 _SPEED_PROTO = "modules/planning/tasks/piecewise_jerk_speed/proto/piecewise_jerk_speed.proto"
 _PATH_PROTO = "modules/planning/tasks/lane_change_path/proto/lane_change_path.proto"
@@ -97,10 +106,12 @@ class ApolloConfig:
     params: StyleParams
     files: dict[str, str]
     label: str = ""
+    #: parameters the files do not set, taken from Apollo's defaults (:data:`APOLLO_FLAG_DEFAULTS`)
+    defaults: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
         return {"params": self.params.to_dict(), "files": self.files, "label": self.label,
-                "apollo_version": APOLLO_VERSION}  # fmt: skip
+                "apollo_version": APOLLO_VERSION, "apollo_defaults": list(self.defaults)}  # fmt: skip
 
 
 def _library() -> Any:
@@ -117,7 +128,7 @@ def _num(x: float) -> str:
 def render(params: StyleParams, *, label: str = "") -> dict[str, str]:
     """The three files' text, by path relative to the Apollo root."""
     p = params.to_dict()
-    head = f"# lcpersona export for Apollo {APOLLO_VERSION}{': ' + label if label else ''}\n"
+    head = f"{OWN_MARK} {APOLLO_VERSION}{': ' + label if label else ''}\n"
     shipped = "  # Apollo 9.0's shipped value (not personalised)"
     speed = head + "".join(f"{SPEED_FIELDS[n]}: {_num(p[n])}\n" for n in SPEED_FIELDS)
     speed += f"kappa_penalty_weight: {_num(APOLLO_SHIPPED['kappa_penalty_weight'])}{shipped}\n"
@@ -133,35 +144,138 @@ def render(params: StyleParams, *, label: str = "") -> dict[str, str]:
     return {SPEED_CONF: speed, LANE_CHANGE_PATH_CONF: path, PLANNING_CONF: flags}
 
 
-def export_apollo(params: StyleParams, out: str | Path, *, label: str = "") -> list[Path]:
-    """Write the parameter set as Apollo's configuration files under ``out`` (Apollo's tree);
-    every ``.pb.txt`` is parsed back against the ``.proto`` definitions before anything is
-    written. The manifest ``lcpersona_export.json`` comes last."""
+def export_apollo(params: StyleParams, out: str | Path, *, label: str = "", force: bool = False) -> list[Path]:
+    """Write the parameter set as Apollo's configuration files under ``out`` (Apollo's tree).
+
+    - A file that is absent or an earlier lcpersona export (its first line says so) is written
+      whole. A file that is Apollo's own (an Apollo checkout) is not overwritten: the personalised
+      fields are merged into it, every other line kept (``--flagfile`` lines, comments, other
+      fields); a ``.pb.txt`` whose merge cannot be verified by parsing it back is refused unless
+      ``force``, which replaces it.
+    - Every ``.pb.txt`` is parsed back against the ``.proto`` definitions before anything is written.
+    - The files are written as a set: all of them (and the manifest ``lcpersona_export.json``,
+      naming the merged files) go to a temporary folder inside ``out`` first, are fsynced, and are
+      then renamed into place. A full disk or a kill while staging leaves ``out`` as it was."""
     from google.protobuf import text_format
 
-    from lcpersona.files import atomic_write_text, prepare_output_dir
+    from lcpersona.files import describe_os_error, prepare_output_dir
 
     texts = render(params, label=label)
     lib = _library()
     text_format.Parse(texts[SPEED_CONF], lib.message_class(_SPEED_MSG)())
     text_format.Parse(texts[LANE_CHANGE_PATH_CONF], lib.message_class(_PATH_MSG)())
     root = prepare_output_dir(out, what="Apollo export folder")
-    written = []
+    final: dict[str, str] = {}
+    merged: list[str] = []
     for rel, text in texts.items():
-        path = root / rel
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InteropError(f"{path.parent}: cannot create the folder ({exc.strerror or exc}).") from None
-        written.append(atomic_write_text(path, text))
-    manifest = {
-        "apollo_version": APOLLO_VERSION,
-        "label": label,
-        "files": sorted(texts),
-        "params": params.to_dict(),
-    }
-    written.append(atomic_write_text(root / MANIFEST, json.dumps(manifest, indent=2) + "\n"))
-    return written
+        dest = root / rel
+        if dest.is_dir():
+            raise InteropError(f"{dest}: is a folder; cannot write Apollo's config file there.")
+        existing = _existing(dest)
+        if existing is None or existing.startswith(OWN_MARK):
+            final[rel] = text
+            continue
+        into = _merge_flags(existing, params) if rel == PLANNING_CONF else _merge_pbtxt(existing, rel, params, lib)
+        if into is not None:
+            final[rel] = into
+            merged.append(rel)
+        elif force:
+            final[rel] = text
+        else:
+            raise InteropError(
+                f"{dest}: is Apollo's own file, not an lcpersona export, and the personalised fields could not "
+                "be merged into it (it does not parse against lcpersona's .proto); give --force to replace it."
+            )
+    manifest = {"apollo_version": APOLLO_VERSION, "label": label, "files": sorted(texts), "merged_into": merged,
+                "params": params.to_dict()}  # fmt: skip
+    final[MANIFEST] = json.dumps(manifest, indent=2) + "\n"
+    stage: Path | None = None
+    placed = 0
+    try:
+        stage = Path(tempfile.mkdtemp(prefix=".lcpersona-export-", dir=root))
+        for rel, text in final.items():
+            staged = stage / rel
+            staged.parent.mkdir(parents=True, exist_ok=True)
+            with open(staged, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+        for rel in final:  # the manifest is last in ``final``: present means the set is complete
+            (root / rel).parent.mkdir(parents=True, exist_ok=True)
+            os.replace(stage / rel, root / rel)
+            placed += 1
+    except OSError as exc:
+        what = "nothing was changed" if placed == 0 else f"{placed} of {len(final)} files replaced, no manifest"
+        raise OutputError(f"{root}: cannot write the Apollo export ({describe_os_error(exc)}); {what}.") from None
+    finally:
+        if stage is not None:
+            shutil.rmtree(stage, ignore_errors=True)
+    return [root / rel for rel in final]
+
+
+def _existing(path: Path) -> str | None:
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InteropError(f"{path}: cannot read the existing file ({exc}); nothing was changed.") from None
+
+
+def _merge_flags(text: str, params: StyleParams) -> str:
+    """``planning.conf`` with the two acceleration flags set: a line that sets one (``--name=`` or
+    ``-name=``) gets the new value in place, a flag that is absent is appended; nothing else changes."""
+    p = params.to_dict()
+    lines = text.splitlines()
+    done: set[str] = set()
+    for i, raw in enumerate(lines):
+        body = raw.strip().lstrip("-")
+        name = body.partition("=")[0]
+        for key, flag in FLAGS.items():
+            if name == flag and raw.strip().startswith("-"):
+                lines[i] = f"--{flag}={_num(p[key])}"
+                done.add(key)
+    missing = [k for k in FLAGS if k not in done]
+    if missing:
+        lines.append(f"{OWN_MARK} {APOLLO_VERSION}: personalised acceleration bounds")
+        lines += [f"--{FLAGS[k]}={_num(p[k])}" for k in missing]
+    return "\n".join(lines) + "\n"
+
+
+def _merge_pbtxt(text: str, rel: str, params: StyleParams, lib: Any) -> str | None:
+    """Apollo's own ``.pb.txt`` with the personalised fields set in place (added where absent),
+    every other line kept; None when the result does not parse back to the wanted values."""
+    from google.protobuf import text_format
+
+    p = params.to_dict()
+    if rel == SPEED_CONF:
+        top, nested, msg_name = {SPEED_FIELDS[n]: p[n] for n in SPEED_FIELDS}, {}, _SPEED_MSG
+    else:
+        top = {"extend_adc_buffer": p["delta_adc"]}
+        nested = {PATH_FIELDS[n]: p[n] for n in PATH_FIELDS}
+        msg_name = _PATH_MSG
+    out = text
+    for field, value in {**top, **nested}.items():
+        rx = re.compile(rf"^(\s*{field}\s*:\s*)[^\s#}}]+", re.M)
+        out, n = rx.subn(lambda m, v=value: m.group(1) + _num(v), out)
+        if n == 0 and field in top:
+            out = out.rstrip("\n") + f"\n{field}: {_num(value)}\n"
+        elif n == 0:
+            block = re.search(r"^\s*path_optimizer_config\s*\{[^\n]*\n", out, re.M)
+            if block is None:
+                out = out.rstrip("\n") + "\npath_optimizer_config {\n}\n"
+                block = re.search(r"^\s*path_optimizer_config\s*\{[^\n]*\n", out, re.M)
+            assert block is not None
+            out = out[: block.end()] + f"  {field}: {_num(value)}\n" + out[block.end() :]
+    msg = lib.message_class(msg_name)()
+    try:
+        text_format.Parse(out, msg, allow_unknown_field=True)
+    except text_format.ParseError:
+        return None
+    sub = msg.path_optimizer_config if nested else None
+    ok = all(math.isclose(float(getattr(msg, f)), v) for f, v in top.items())
+    ok = ok and all(sub is not None and math.isclose(float(getattr(sub, f)), v) for f, v in nested.items())
+    return out if ok else None
 
 
 def _read(root: Path, rel: str) -> str:
@@ -197,7 +311,8 @@ def import_apollo(directory: str | Path) -> ApolloConfig:
     path_msg = lib.message_class(_PATH_MSG)()
     for rel, msg in ((SPEED_CONF, speed_msg), (LANE_CHANGE_PATH_CONF, path_msg)):
         try:
-            text_format.Parse(_read(root, rel), msg)
+            # a checkout's file may carry fields lcpersona's .proto subset does not define
+            text_format.Parse(_read(root, rel), msg, allow_unknown_field=True)
         except text_format.ParseError as exc:
             raise InteropError(f"{root / rel}: not a valid {msg.DESCRIPTOR.name} ({exc}).") from None
     for name, field in SPEED_FIELDS.items():
@@ -215,9 +330,12 @@ def import_apollo(directory: str | Path) -> ApolloConfig:
         raise InteropError(f"{root / LANE_CHANGE_PATH_CONF}: missing field extend_adc_buffer (lcpersona's delta_adc).")
     values["delta_adc"] = float(path_msg.extend_adc_buffer)
     flags = _parse_flags(_read(root, PLANNING_CONF), root / PLANNING_CONF)
+    defaults: list[str] = []
     for name, flag in FLAGS.items():
-        if flag not in flags:
-            raise InteropError(f"{root / PLANNING_CONF}: missing flag --{flag} (lcpersona's {name}).")
+        if flag not in flags:  # a stock planning.conf: Apollo runs with the flag's compiled-in default
+            values[name] = APOLLO_FLAG_DEFAULTS[name]
+            defaults.append(name)
+            continue
         try:
             values[name] = float(flags[flag])
         except ValueError:
@@ -231,4 +349,4 @@ def import_apollo(directory: str | Path) -> ApolloConfig:
     label = ""
     with contextlib.suppress(OSError, ValueError, AttributeError):  # optional: an Apollo checkout has none
         label = str(json.loads((root / MANIFEST).read_text(encoding="utf-8")).get("label", ""))
-    return ApolloConfig(params, {n: str(root / _FILE_OF[n]) for n in PARAM_NAMES}, label)
+    return ApolloConfig(params, {n: str(root / _FILE_OF[n]) for n in PARAM_NAMES}, label, tuple(defaults))

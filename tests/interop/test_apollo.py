@@ -14,7 +14,9 @@ from lcpersona.cli import app
 from lcpersona.errors import InteropError
 from lcpersona.intensity import derived_dial
 from lcpersona.interop.apollo import (
+    APOLLO_FLAG_DEFAULTS,
     APOLLO_SHIPPED,
+    MANIFEST,
     LANE_CHANGE_PATH_CONF,
     PLANNING_CONF,
     SPEED_CONF,
@@ -96,8 +98,8 @@ def test_import_reads_an_apollo_style_tree_without_a_manifest(tmp_path: Path) ->
             SPEED.replace("jerk_weight", "jerk_wieght"),
             PATH,
             FLAGS,
-            r"piecewise_jerk_speed/conf/default_conf.pb.txt: not a valid PiecewiseJerkSpeedOptimizerConfig "
-            r"\(2:1 : Message type .* has no field named \"jerk_wieght\"\.\)",
+            # a checkout may carry fields lcpersona's .proto lacks: skipped, so a misspelt one is missing
+            r"piecewise_jerk_speed/conf/default_conf.pb.txt: missing field jerk_weight \(lcpersona's w_j\)",
         ),
         (SPEED.replace("ref_v_weight: 100.0\n", ""), PATH, FLAGS, r"missing field ref_v_weight \(lcpersona's w_v\)"),
         (
@@ -115,12 +117,6 @@ def test_import_reads_an_apollo_style_tree_without_a_manifest(tmp_path: Path) ->
         (
             SPEED,
             PATH,
-            "--longitudinal_acceleration_lower_bound=-3\n",
-            r"missing flag --longitudinal_acceleration_upper_bound \(lcpersona's a_max\)",
-        ),
-        (
-            SPEED,
-            PATH,
             FLAGS + "--longitudinal_acceleration_upper_bound=fast\n",
             r"--longitudinal_acceleration_upper_bound='fast' is not a number",
         ),
@@ -129,7 +125,7 @@ def test_import_reads_an_apollo_style_tree_without_a_manifest(tmp_path: Path) ->
             SPEED,
             PATH,
             FLAGS + "--longitudinal_acceleration_upper_bound=-1\n",
-            r"The 'a_max' parameter of StyleParams must be a float in the range \(0, inf\)",
+            r"The 'a_max' parameter of StyleParams must be a float in the range \[0.25, 15\]",
         ),
     ],
 )
@@ -191,3 +187,48 @@ def test_cli_export_then_import_gives_the_same_parameters(tmp_path: Path) -> Non
     assert not (tmp_path / "c").exists()
     res = runner.invoke(app, ["import", "apollo", str(tmp_path / "nothing")])
     assert res.exit_code == 2 and res.stderr.startswith(f"Error: {tmp_path / 'nothing'}: not a folder")
+
+
+def test_a_stock_planning_conf_gives_apollos_flag_defaults(tmp_path: Path) -> None:
+    cfg = import_apollo(_tree(tmp_path, SPEED, PATH, "--flagfile=modules/common/data/global_flagfile.txt\n"))
+    assert cfg.defaults == ("a_min", "a_max")
+    assert (cfg.params.a_min, cfg.params.a_max) == (APOLLO_FLAG_DEFAULTS["a_min"], APOLLO_FLAG_DEFAULTS["a_max"])
+    one = import_apollo(_tree(tmp_path / "one", SPEED, PATH, "--longitudinal_acceleration_lower_bound=-3\n"))
+    assert one.defaults == ("a_max",) and one.params.a_min == -3.0 and one.params.a_max == 4.0
+
+
+def test_export_into_a_checkout_merges_and_keeps_every_other_line(tmp_path: Path) -> None:
+    """Apollo's own files are not overwritten: the 12 fields change in place, the rest stays."""
+    conf = "--flagfile=modules/common/data/global_flagfile.txt\n--planning_upper_speed_limit=20.0\n"
+    path = PATH.replace("  lateral_derivative_bound_default", "  future_field: 7\n  lateral_derivative_bound_default")
+    root = _tree(tmp_path, "# Apollo's comment\n" + SPEED, path, conf)
+    before = {rel: (root / rel).read_text() for rel in (SPEED_CONF, LANE_CHANGE_PATH_CONF, PLANNING_CONF)}
+    want = PAPER_TABLE[("conservative", "L3")]
+    export_apollo(want, root)
+    assert import_apollo(root).params == want
+    after = {rel: (root / rel).read_text() for rel in before}
+    for rel in before:  # every line that does not set one of the 12 is still there, in order
+        keep = [ln for ln in before[rel].splitlines() if not _sets_a_personalised_field(ln)]
+        assert [ln for ln in after[rel].splitlines() if ln in keep] == keep, rel
+    assert "--flagfile=modules/common/data/global_flagfile.txt" in after[PLANNING_CONF]
+    assert json.loads((root / MANIFEST).read_text())["merged_into"] == sorted(before, key=list(before).index)
+    export_apollo(want, root)  # idempotent
+    assert {rel: (root / rel).read_text() for rel in before} == after
+
+
+def _sets_a_personalised_field(line: str) -> bool:
+    names = ("ref_s_weight", "ref_v_weight", "acc_weight", "jerk_weight", "extend_adc_buffer", "l_weight",
+             "dl_weight", "ddl_weight", "dddl_weight", "lateral_derivative_bound_default",
+             "longitudinal_acceleration_lower_bound", "longitudinal_acceleration_upper_bound")  # fmt: skip
+    return line.strip().lstrip("-").split(":")[0].split("=")[0].strip() in names
+
+
+def test_an_unmergeable_apollo_file_is_refused_without_force(tmp_path: Path) -> None:
+    root = _tree(tmp_path, "garbage {{{\n", PATH, FLAGS)
+    before = sorted((p.relative_to(root), p.read_bytes()) for p in root.rglob("*") if p.is_file())
+    with pytest.raises(InteropError, match=r"is Apollo's own file, not an lcpersona export.*give --force"):
+        export_apollo(PAPER_TABLE[("normal", "L2")], root)
+    assert sorted((p.relative_to(root), p.read_bytes()) for p in root.rglob("*") if p.is_file()) == before
+    export_apollo(PAPER_TABLE[("normal", "L2")], root, force=True)
+    assert import_apollo(root).params == PAPER_TABLE[("normal", "L2")]
+    assert not [p for p in root.iterdir() if p.name.startswith(".lcpersona-export-")]
