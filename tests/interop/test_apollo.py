@@ -16,8 +16,8 @@ from lcpersona.intensity import derived_dial
 from lcpersona.interop.apollo import (
     APOLLO_FLAG_DEFAULTS,
     APOLLO_SHIPPED,
-    MANIFEST,
     LANE_CHANGE_PATH_CONF,
+    MANIFEST,
     PLANNING_CONF,
     SPEED_CONF,
     _library,
