@@ -41,10 +41,16 @@ def guarded(fn: F) -> F:
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from lcpersona.files import describe_os_error
+        from lcpersona.files import describe_os_error, forget_created, remove_empty_created
 
         try:
-            return fn(*args, **kwargs)
+            try:
+                return fn(*args, **kwargs)
+            except BaseException:
+                remove_empty_created()  # a failed command leaves no empty output folder behind
+                raise
+            finally:
+                forget_created()
         except LcPersonaError as exc:
             raise _fail(str(exc)) from None
         except OSError as exc:

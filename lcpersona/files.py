@@ -34,12 +34,14 @@ __all__ = [
     "check_output_file",
     "check_url",
     "describe_os_error",
+    "forget_created",
     "mask_secrets",
     "mask_url",
     "parse_json",
     "prepare_output_dir",
     "read_csv",
     "read_text",
+    "remove_empty_created",
     "save_figure",
 ]
 
@@ -53,14 +55,35 @@ def describe_os_error(exc: OSError) -> str:
     return (exc.strerror or str(exc) or type(exc).__name__).rstrip(".")
 
 
+#: folders :func:`prepare_output_dir` created in this process, outermost first: a command that
+#: fails removes those still empty (:func:`remove_empty_created`), so a failure leaves no trace
+_CREATED: list[Path] = []
+
+
+def remove_empty_created() -> None:
+    """Remove the folders this process created for outputs that are still empty (innermost first)."""
+    while _CREATED:
+        d = _CREATED.pop()
+        with contextlib.suppress(OSError):
+            d.rmdir()  # only an empty folder goes
+
+
+def forget_created() -> None:
+    """The command is over: what it created is its output (in a long-lived process, such as a
+    server, folders of an earlier request are not touched by a later failure)."""
+    _CREATED.clear()
+
+
 def prepare_output_dir(path: str | Path, *, what: str = "output folder") -> Path:
     """Create ``path`` (and its parents) as a writable folder; an existing file there, or a place
     that cannot hold one, is an :class:`OutputError`."""
     d = Path(path)
     if d.exists() and not d.is_dir():
         raise OutputError(f"{d}: the {what} is an existing file, not a folder; give a folder path.")
+    missing = [p for p in (d, *d.parents) if not p.exists()]
     try:
         d.mkdir(parents=True, exist_ok=True)
+        _CREATED.extend(reversed(missing))
     except OSError as exc:
         raise OutputError(f"{d}: cannot create the {what} ({describe_os_error(exc)}).") from None
     if not os.access(d, os.W_OK | os.X_OK):
@@ -224,9 +247,6 @@ def read_csv(
 
 
 _USERINFO = re.compile(r"(?P<scheme>[a-zA-Z][a-zA-Z0-9+.-]*://)(?P<user>[^/@\s:]*)(?::[^/@\s]*)?@")
-#: ``user:secret@host`` with no scheme (``urlsplit`` then reads ``user`` as the scheme)
-#: (not an agent spec ``backend:model@http://...``, whose '@' is followed by a URL)
-_BARE_USERINFO = re.compile(r"(?<![^\s'\"(=,@])[^/@\s:'\"]+:[^/@\s'\"]*@(?![a-zA-Z][a-zA-Z0-9+.-]*://)(?=[^\s@]+)")
 _SECRET_PARAM = re.compile(r"(?i)\b(api[_-]?key|key|token|access[_-]?token|password|secret)=([^&\s\"']+)")
 _BEARER = re.compile(r"(?i)\b(bearer)\s+[A-Za-z0-9._~+/=-]{6,}")
 _KEYLIKE = re.compile(r"\b(sk|pk|rk)-[A-Za-z0-9_-]{8,}")
@@ -236,15 +256,18 @@ def mask_secrets(text: str) -> str:
     """``text`` with credentials masked: URL user-info, ``key=`` / ``token=`` query values, bearer
     tokens and ``sk-...``-style keys become ``***``."""
     out = _USERINFO.sub(lambda m: f"{m.group('scheme')}***@", text)
-    out = _BARE_USERINFO.sub("***@", out)
     out = _SECRET_PARAM.sub(lambda m: f"{m.group(1)}=***", out)
     out = _BEARER.sub(lambda m: f"{m.group(1)} ***", out)
     return _KEYLIKE.sub(lambda m: f"{m.group(1)}-***", out)
 
 
 def mask_url(url: str) -> str:
-    """``url`` safe to print: user and password replaced by ``***``, secret query values masked."""
-    return mask_secrets(url)
+    """``url`` safe to print: user and password replaced by ``***``, secret query values masked.
+    Without a scheme (``user:secret@host:8080``) everything before the last ``@`` is user-info."""
+    shown = mask_secrets(url)
+    if "://" not in shown and "@" in shown:
+        shown = "***@" + shown.rsplit("@", 1)[1]
+    return shown
 
 
 def check_url(url: str, *, what: str, error: type[E]) -> str:

@@ -135,7 +135,10 @@ def run_design(
     )
     t0 = time.perf_counter()
     prepare_output_dir(out, what="sweep output folder")
-    store = SampleStore(Path(out) / "samples.sqlite")
+    store_path = Path(out) / "samples.sqlite"
+    fresh = not store_path.exists()
+    store = SampleStore(store_path)
+    finished = False
     try:
         store.claim(
             {"design_hash": design_hash(design, vehicle=model, scenarios=names), "vehicle": model,
@@ -154,8 +157,14 @@ def run_design(
             n_done += 1
             if progress:
                 progress(n_done, len(design))
+        finished = True
     finally:
+        # a sweep that failed before storing anything (an unreachable scheduler) leaves no store
+        # behind; one that holds samples, or that another sweep owns, is never touched
+        discard = not finished and fresh and store.claimed and store.count() == 0
         store.close()
+        if discard:
+            store.remove_files()
     pending = len(runner.outcome.pending)
     return SweepStats(
         total=len(design), computed=len(todo) - pending, skipped=len(design) - len(todo),

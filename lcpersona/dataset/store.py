@@ -104,6 +104,17 @@ class SampleStore:
         self._release()
         self._db.close()
 
+    @property
+    def claimed(self) -> bool:
+        """Whether this process holds the folder's lock (:meth:`claim` succeeded)."""
+        return self._lock_fd is not None
+
+    def remove_files(self) -> None:
+        """Delete the (closed) store's files: the database, its WAL files and the lock."""
+        for suffix in ("", "-wal", "-shm", ".lock"):
+            with contextlib.suppress(FileNotFoundError):
+                self.path.with_name(self.path.name + suffix).unlink()
+
     def __enter__(self) -> SampleStore:
         return self
 

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from lcpersona.errors import SimulationError
+from lcpersona.errors import NetworkError, SimulationError
 from lcpersona.params import StyleParams
 from lcpersona.planning.path import path_horizon
 from lcpersona.safety.monitor import monitor_run
@@ -105,9 +105,20 @@ class DriveConfig:
         return _route(self.net or default_network(), self.start_edge, self.end_edge)
 
 
+#: the lowest speed limit of a route ``evaluate`` drives [m/s]: it evaluates motorway lane changes
+#: (a route whose lanes allow 0.5 m/s would take hours of simulated time per drive)
+MIN_ROUTE_SPEED = 30.0 / 3.6
+
+
 @functools.lru_cache(maxsize=4)
 def _route(net: Path, start: str | None, end: str | None) -> Route:
-    return load_route(net, start, end)
+    route = load_route(net, start, end)
+    if route.speed_limit < MIN_ROUTE_SPEED:
+        raise NetworkError(
+            f"{net}: the route's lanes allow at most {route.speed_limit:g} m/s ({route.speed_limit * 3.6:.1f} km/h); "
+            f"evaluate drives motorways and needs a limit of at least {MIN_ROUTE_SPEED * 3.6:.0f} km/h."
+        )
+    return route
 
 
 @dataclass(frozen=True, eq=False)

@@ -30,6 +30,7 @@ there react as to a lane-changing SUMO vehicle.
 from __future__ import annotations
 
 import bisect
+import collections
 import contextlib
 import dataclasses
 import math
@@ -64,6 +65,11 @@ SHADOW_ID = "ego.shadow"  # the ego's shadow in the lane its body reaches into (
 NO_LANE = -99  # SafetyLog's lane of no vehicle
 SHADOW_OVERLAP = 0.1  # [m] the ego's body reaches this far over a lane line before its shadow appears
 SUMO_STEP = 0.1  # [s] SUMO's step: the planning period
+#: a drive whose ego averages less than STALL_SPEED over STALL_TIME of simulated time has stalled
+#: (a dead jam, or a route it cannot drive): it stops with an error instead of running on to the
+#: drive's maximum duration (at 100 Hz, 1800 s of standing is 15 minutes of wall time)
+STALL_TIME = 300.0  # [s]
+STALL_SPEED = 0.5  # [m/s]
 LATERAL_REACH = 8.0  # [m] beyond the road edges a vehicle is on another road
 COLLISION_CHECK = 25.0  # [m] centre distance under which the footprints are checked
 TRUCK_SPEEDS_KMH = (80.0, 85.0, 90.0)
@@ -393,6 +399,7 @@ class SumoTraffic:
         self.start_speed = 0.0  # [m/s] the speed the ego started at (start() lowers it behind a slower car)
         self._density_samples: list[float] = []
         self._steps = 0
+        self._progress: collections.deque[tuple[float, float]] = collections.deque()  # (t, s) per SUMO step
         self._t0 = math.inf  # [s] SUMO's time when the ego started
         self._through_lanes = [ln for ln, k in route.lane_index.items() if k >= 0 and not ln.startswith(":")]
         self._through_set = frozenset(self._through_lanes)
@@ -725,6 +732,21 @@ class SumoTraffic:
                     self.traffic_collision_log.append((ego.t, col.collider, col.victim, col.type))
         self._perceive(ego.s + self.center_offset)
         self._check(ego)
+        self._watch_progress(ego)
+
+    def _watch_progress(self, ego: EgoPose) -> None:
+        """Raise :class:`TrafficError` when the ego has stalled (see STALL_TIME)."""
+        self._progress.append((ego.t, ego.s))
+        t_old, s_old = self._progress[0]
+        while len(self._progress) > 1 and self._progress[1][0] <= ego.t - STALL_TIME:
+            self._progress.popleft()
+            t_old, s_old = self._progress[0]
+        if ego.t - t_old >= STALL_TIME and ego.s - s_old < STALL_SPEED * (ego.t - t_old):
+            raise TrafficError(
+                f"the drive stalled: the ego moved {ego.s - s_old:.0f} m from t = {t_old:.0f} s to "
+                f"{ego.t:.0f} s of the drive (less than {STALL_SPEED:g} m/s on average); the traffic is "
+                "at a standstill on this route"
+            )
 
     def _place_shadow(self, ego: EgoPose) -> None:
         """SUMO puts a vehicle moved by TraCI in one lane, the one its centre is in, so the drivers
