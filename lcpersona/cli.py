@@ -931,7 +931,7 @@ def classify(
     if passenger is not None:
         if input is not None:
             raise RagError("--passenger takes one command at a time (a turn), not --input.")
-        check_command(text, example="that was too abrupt")
+        text = check_command(text, example="that was too abrupt")
         result = _passenger_turn(passenger, text, backend, mode, model, base_url, k, fallback, timeout)
         data = {"text": text, **(result.interpretation.as_dict(explain=explain) if result.interpretation else {}),
                 "passenger": {"id": passenger, **result.as_dict()}}  # fmt: skip

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import random
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -37,6 +38,19 @@ def _scenario(body: str) -> bytes:
 
 SCENARIO_OK_HEAD = "ego: {lane: 0, s: 0, speed_kmh: 100}\n"
 
+
+def _big_int_table() -> bytes:
+    rows = [{"style": s.value, "level": lv.value, "params": p.to_dict()} for (s, lv), p in PAPER_TABLE.items()]
+    rows[0]["params"]["w_s"] = int("9" * 400)
+    return json.dumps({"rows": rows}).encode()
+
+
+LONG_FIELD = "x" * 200_000  # the csv module's field limit is 131,072 characters
+HUGE = "9" * 400
+_CSV_HEAD = "style,level," + ",".join(_P) + "\n"
+_CSV_ROW = "normal,L2," + ",".join(str(v) for v in _P.values()) + "\n"
+
+
 # fmt: off
 CASES: list[Case] = [
     # ---------------------------------------------------------------- presets
@@ -46,15 +60,54 @@ CASES: list[Case] = [
     ("empty table", lambda t: ["presets", "--table", _file(t, "t.json", b"")], "is empty"),
     ("table is a folder", lambda t: ["presets", "--table", str(t / "dir.json")], "it is a folder"),
     ("table wrong json", lambda t: ["presets", "--table", _file(t, "t.json", b"[1, 2]")], "'rows' list"),
+    ("table 400-digit integer", lambda t: ["presets", "--table", _file(t, "t.json", _big_int_table())],
+     "must be a float; too large for a float. Got an integer of 400 digits instead."),
+    ("table 5000-digit integer", lambda t: ["presets", "--table", _file(t, "t.json", b'{"rows": [' + b"9" * 5000
+                                                                       + b"]}")], "Exceeds the limit (4300 digits)"),
+    ("table csv long field", lambda t: ["presets", "--table", _file(t, "t.csv", (_CSV_HEAD + "normal,L2,"
+                                                                                 + LONG_FIELD).encode())],
+     "line 2: not a valid CSV (a field is longer than 131,072 characters)"),
+    ("table csv huge number", lambda t: ["presets", "--table", _file(t, "t.csv", (_CSV_HEAD + _CSV_ROW.replace(
+        "normal,L2,0.", "normal,L2," + HUGE + ".", 1)).encode())], "Got inf instead."),
+    ("table duplicate key", lambda t: ["presets", "--table", _file(t, "t.json", b'{"rows": [], "rows": []}')],
+     "not valid JSON (duplicate key 'rows')"),
     # ------------------------------------------------------------------- plan
     ("nan speed", lambda t: ["plan", "--speed", "nan"], "Invalid value for '--speed'"),
     ("inf speed", lambda t: ["plan", "--speed", "inf"], "Invalid value for '--speed'"),
     ("negative speed", lambda t: ["plan", "--speed", "-35"], "Invalid value for '--speed'"),
     ("unknown option", lambda t: ["plan", "--velocity", "3"], "No such option: --velocity"),
     ("bad level", lambda t: ["plan", "--level", "L9"], "Unknown level 'L9'"),
+    ("nan speed says nan", lambda t: ["plan", "--speed", "nan"], "nan is not a finite number; allowed: a finite "
+                                                                  "number in [1, 60]."),
     # ------------------------------------------------------------------ drive
     ("params bool", lambda t: ["drive", "--params", _file(t, "p.json", _params(w_s=True))], "'w_s' parameter"),
     ("params nan", lambda t: ["drive", "--params", _file(t, "p.json", _params(w_l="nan"))], "'w_l' parameter"),
+    ("params 400-digit integer", lambda t: ["drive", "--params", _file(t, "p.json", _params(w_v=int(HUGE)))],
+     "'w_v' parameter of StyleParams must be a float; too large for a float"),
+    ("params quoted number", lambda t: ["drive", "--params", _file(t, "p.json", _params(w_s="1.0"))],
+     "'w_s' parameter of StyleParams must be a float; a quoted string is not a number"),
+    ("params 1e300", lambda t: ["drive", "--params", _file(t, "p.json", _params(w_v=1e300))],
+     "'w_v' parameter of StyleParams must be a float in the range [0.1, 3000] or 0. Got 1e+300 instead."),
+    ("params 1e-300", lambda t: ["drive", "--params", _file(t, "p.json", _params(w_dddl=1e-300))],
+     "'w_dddl' parameter of StyleParams must be a float in the range [30, 5e+06] or 0. Got 1e-300 instead."),
+    ("params no curvature weight", lambda t: ["drive", "--params", _file(t, "p.json", _params(w_ddl=0, w_dddl=0))],
+     "'w_ddl' and 'w_dddl' parameters of StyleParams cannot both be 0"),
+    ("params NaN literal", lambda t: ["drive", "--params", _file(t, "p.json", re.sub(
+        rb'"w_s": [0-9.]+', b'"w_s": NaN', _params()))],
+     "not valid JSON (NaN is not a JSON number)"),
+    ("drive table 400 digits", lambda t: ["drive", "--table", _file(t, "t.json", _big_int_table())],
+     "Got an integer of 400 digits instead."),
+    ("scenario huge length", lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
+        f"road: {{length: {HUGE}}}\n" + SCENARIO_OK_HEAD))], "'road.length' must be a number in [100, 1e+06]. "
+                                                              "Got an integer of 400 digits instead."),
+    ("scenario huge lanes", lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
+        f"road: {{lanes: {HUGE}}}\n" + SCENARIO_OK_HEAD))], "'road.lanes' must be an integer in [1, 8]"),
+    ("scenario hex duration", lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
+        "duration: 0x14\n" + SCENARIO_OK_HEAD))], "'duration' must be a number in [1, 3600]. Got '0x14' instead."),
+    ("scenario duplicate key", lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
+        "duration: 20\n" + SCENARIO_OK_HEAD + "duration: 30\n"))], "duplicate key 'duration' (first on line 1)"),
+    ("scenario yes is not a bool", lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
+        "ego: {lane: 0, s: 0, speed_kmh: no}\n"))], "'ego.speed_kmh' must be a number in [0, 250]. Got 'no' instead."),
     ("params binary", lambda t: ["drive", "--params", _file(t, "p.json", BINARY)], "is a binary file"),
     ("params latin-1", lambda t: ["drive", "--params", _file(t, "p.json", LATIN1)], "is not UTF-8 text"),
     ("scenario binary", lambda t: ["drive", "--scenario", _file(t, "s.yaml", BINARY)], "is a binary file"),
@@ -93,6 +146,16 @@ CASES: list[Case] = [
                                   "--out", str(t / "o")], "is not UTF-8 text"),
     ("design empty", lambda t: ["sweep", "--design", "file", "--design-file", _file(t, "d.json", b""),
                                 "--out", str(t / "o")], "is empty"),
+    ("design 400-digit integer", lambda t: ["sweep", "--design", "file", "--design-file", _file(
+        t, "d.json", json.dumps([{**_P, "w_a": int(HUGE)}]).encode()), "--out", str(t / "o")],
+     "sample 0: The 'w_a' parameter of StyleParams must be a float; too large for a float"),
+    ("design quoted number", lambda t: ["sweep", "--design", "file", "--design-file", _file(
+        t, "d.json", json.dumps([{**_P, "w_a": "0.5"}]).encode()), "--out", str(t / "o")], "a quoted string"),
+    ("design csv long field", lambda t: ["sweep", "--design", "file", "--design-file", _file(
+        t, "d.csv", (",".join(_P) + "\n" + LONG_FIELD + "\n").encode()), "--out", str(t / "o")],
+     "line 2: not a valid CSV (a field is longer than 131,072 characters)"),
+    ("unreachable scheduler leaves no store", lambda t: ["sweep", "--n", "1", "--out", str(t / "o"),
+                                                         "--scheduler", "::nonsense::"], "bad Dask scheduler"),
     ("huge factorial", lambda t: ["sweep", "--design", "factorial", "--factors",
                                   "w_s,w_v,w_a,w_j,a_min,a_max,w_l,w_dl,w_ddl,w_dddl,delta_adc,dl_max",
                                   "--out", str(t / "o")], "at most 1,000,000 are allowed"),
@@ -122,13 +185,31 @@ CASES: list[Case] = [
     ("unknown backend", lambda t: ["classify", "hurry", "--backend", "gpt"], "Unknown backend 'gpt'"),
     ("nan timeout", lambda t: ["classify", "hurry", "--timeout", "nan"], "Invalid value for '--timeout'"),
     ("empty command", lambda t: ["classify", "   "], "The command is empty"),
+    ("command too long", lambda t: ["classify", "hurry " * 400], "The command has 2,400 characters; at most 1,000"),
+    ("10 MB command in a file", lambda t: ["classify", "--input", _file(t, "c.txt", b"go " * 3_500_000)],
+     "c.txt line 1: The command has 10,500,000 characters; at most 1,000 are allowed"),
+    ("csv command long field", lambda t: ["classify", "--input", _file(t, "c.csv", ("text\n" + LONG_FIELD).encode())],
+     "line 2: not a valid CSV (a field is longer than 131,072 characters)"),
+    ("passenger id with a newline", lambda t: ["classify", "--passenger", "ann\n", "hurry"],
+     "Bad passenger id 'ann\\n'"),
+    ("profile show id with a newline", lambda t: ["profile", "show", "ann\n"], "Bad passenger id 'ann\\n'"),
+    ("profile reset id with a newline", lambda t: ["profile", "reset", "ann\n"], "Bad passenger id 'ann\\n'"),
+    ("password without a scheme", lambda t: ["classify", "hurry", "--backend", "openai", "--base-url",
+                                             "bob:hunter2@host:8080"], "'***@host:8080' is not a valid URL"),
+    ("drive password without a scheme", lambda t: ["drive", "--command", "hurry", "--backend", "openai",
+                                                   "--base-url", "bob:hunter2@host:8080"], "'***@host:8080'"),
     # ------------------------------------------------------------------- eval
     ("no sets", lambda t: ["eval", "--sets", ",", "--out", str(t / "e")], "names no set"),
     ("no modes", lambda t: ["eval", "--modes", " , ", "--out", str(t / "e")], "names no mode"),
+    ("unknown set leaves no folder", lambda t: ["eval", "--sets", "foo", "--out", str(t / "e" / "f")],
+     "Unknown evaluation set 'foo'"),
     ("eval out is a file", lambda t: ["eval", "--out", _file(t, "f", b"x")], "is an existing file"),
     # -------------------------------------------------------------------- rag
     ("export into /proc", lambda t: ["rag", "export", "--out", "/proc/lcp/r.jsonl"], "does not exist"),
     ("export onto a folder", lambda t: ["rag", "export", "--out", str(t / "dir.json")], "is an existing folder"),
+    ("agent password", lambda t: ["rag", "generate", "--question-agent", "openai:m@bob:hunter2@host:9",
+                                  "--answer-agent", "openai:m@http://h", "--validation-agent", "openai:m@http://h",
+                                  "--out", str(t / "g")], "'***@host:9' is not a valid URL"),
     ("bad agent", lambda t: ["rag", "generate", "--question-agent", "gpt4", "--answer-agent", "openai:m@http://h",
                              "--validation-agent", "openai:m@http://h", "--out", str(t / "g")], "Bad agent 'gpt4'"),
     ("agent bad url", lambda t: ["rag", "generate", "--question-agent", "openai:m@http://[::1", "--answer-agent",
@@ -146,8 +227,11 @@ def test_bad_input_is_one_line_and_exit_2(
     name: str, argv: Callable[[Path], list[str]], needle: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     (tmp_path / "dir.json").mkdir()
-    code = run(argv(tmp_path))
+    args = argv(tmp_path)
+    before = _tree(tmp_path)
+    code = run(args)
     out, err = capsys.readouterr()
+    assert _tree(tmp_path) == before, "a failed command wrote or changed files"
     assert code == 2, (out, err)
     assert "Traceback" not in out + err
     assert out == ""
@@ -155,6 +239,10 @@ def test_bad_input_is_one_line_and_exit_2(
     assert len(lines) == 1 and lines[0].startswith("Error: "), err
     assert needle in lines[0], lines[0]
     assert "hunter2" not in err
+
+
+def _tree(root: Path) -> dict[str, tuple[bool, int, int]]:
+    return {str(p.relative_to(root)): (p.is_dir(), p.stat().st_size, p.stat().st_mtime_ns) for p in root.rglob("*")}
 
 
 def test_random_bytes_never_give_a_traceback(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

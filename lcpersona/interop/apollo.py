@@ -257,7 +257,7 @@ def _merge_pbtxt(text: str, rel: str, params: StyleParams, lib: Any) -> str | No
     out = text
     for field, value in {**top, **nested}.items():
         rx = re.compile(rf"^(\s*{field}\s*:\s*)[^\s#}}]+", re.M)
-        out, n = rx.subn(lambda m, v=value: m.group(1) + _num(v), out)
+        out, n = rx.subn(rf"\g<1>{_num(value)}", out)  # a float's repr holds no backslash
         if n == 0 and field in top:
             out = out.rstrip("\n") + f"\n{field}: {_num(value)}\n"
         elif n == 0:

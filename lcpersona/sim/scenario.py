@@ -154,7 +154,7 @@ def _value(
     if not ok:
         what = f"an integer in [{lo:g}, {hi:g}]" if integer else f"a number in [{lo:g}, {hi:g}]"
         raise _err(source, name, what, v)
-    return v
+    return float(v) if not integer else int(v)
 
 
 def _num(
@@ -305,7 +305,7 @@ class _Loader(yaml.SafeLoader):
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: dict[Any, int] = {}
         for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=True)  # type: ignore[no-untyped-call]
+            key = self.construct_object(key_node, deep=True)
             line = key_node.start_mark.line + 1
             try:
                 if key in seen:
@@ -317,9 +317,9 @@ class _Loader(yaml.SafeLoader):
                 break
         return super().construct_mapping(node, deep=deep)
 
-    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:  # type: ignore[override]
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
         """Decimal, as in YAML 1.2 (PyYAML reads ``012`` as octal 10)."""
-        return int(str(self.construct_scalar(node)))  # type: ignore[no-untyped-call]
+        return int(str(self.construct_scalar(node)))
 
 
 _Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)

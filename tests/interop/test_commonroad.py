@@ -292,3 +292,35 @@ def test_a_road_shorter_than_the_planners_horizon_is_driven_to_its_end(
     else:
         assert cr["driven_s"] == pytest.approx(cr["duration_s"])
     assert s[-1] - s[0] >= left - veh.front_offset - ROAD_END_SLACK  # all the road there was, less the car
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("velocity", "nan", r"initial state has velocity nan m/s; allowed: 0 to 69.4 m/s \(250 km/h\)"),
+        ("velocity", "-20", r"initial state has velocity -20.0 m/s; allowed: 0 to 69.4 m/s"),
+        ("velocity", "1e6", r"initial state has velocity 1000000.0 m/s; allowed: 0 to 69.4 m/s"),
+        ("dt", "0", r"timeStepSize must be a number in \(0, 1\] s. Got 0.0 instead."),
+        ("dt", "-0.1", r"timeStepSize must be a number in \(0, 1\] s. Got -0.1 instead."),
+        ("dt", "nan", r"timeStepSize must be a number in \(0, 1\] s. Got nan instead."),
+    ],
+)
+def test_an_impossible_initial_state_or_time_step_is_refused(
+    built_highway: BuiltHighway, tmp_path: Path, field: str, value: str, message: str
+) -> None:
+    """Each used to give a traceback, or (a negative speed) "goal reached" with a_x of 2000 m/s^2."""
+    text = built_highway.path.read_text()
+    if field == "dt":
+        bad = re.sub(r'timeStepSize="[^"]*"', f'timeStepSize="{value}"', text, count=1)
+    else:
+        head, problem = text.split("<planningProblem", 1)
+        problem = re.sub(r"(<velocity>\s*<exact>)[^<]*(</exact>)", rf"\g<1>{value}\g<2>", problem, count=1)
+        bad = head + "<planningProblem" + problem
+    assert bad != text
+    path = tmp_path / "bad.xml"
+    path.write_text(bad)
+    with pytest.raises(InteropError, match=message):
+        load_commonroad(path)
+    res = runner.invoke(app, ["drive", "--commonroad", str(path), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and res.stderr.count("\n") == 1 and "Traceback" not in res.stderr
+    assert not (tmp_path / "o").exists()
