@@ -1421,7 +1421,13 @@ def file_cases(base: Base) -> list[Case]:
                 + cr.replace('benchmarkID="DEU_A9-3_1_T-1"', 'benchmarkID="&e;"', 1),
             ),
         ):
-            add(f"drive:commonroad-{label}", ["drive", "--commonroad", "c.xml"], {"c.xml": text})
+            fine = label == "attribute-200k"  # a long author is still a valid scenario
+            add(
+                f"drive:commonroad-{label}",
+                ["drive", "--commonroad", "c.xml"],
+                {"c.xml": text},
+                expect="either" if fine else "error",
+            )
     # SUMO networks that are not networks
     road_yaml = (DATA / "roads" / "motorway.yaml").read_text(encoding="utf-8")
     for label, name, text in (
