@@ -56,6 +56,17 @@ class SampleStore:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self._lock_fd: int | None = None
+        existed = self.path.exists()
+        try:
+            self._open()
+        except BaseException:
+            if not existed:  # a store this call began (a full disk): gone again, not a 4 KB stub
+                with contextlib.suppress(Exception):
+                    self._db.close()
+                self.remove_files()
+            raise
+
+    def _open(self) -> None:
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)

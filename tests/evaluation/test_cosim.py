@@ -4,6 +4,7 @@ dropped, teleported or warned of is counted and logged (not printed)."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import subprocess
 from pathlib import Path
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 
 from lcpersona.errors import TrafficError
-from lcpersona.sim.sumo_bridge import EGO_ID, SHADOW_ID, SumoTraffic, TrafficDemand, load_libsumo
+from lcpersona.sim.sumo_bridge import EGO_ID, SHADOW_ID, STALL_TIME, SumoTraffic, TrafficDemand, load_libsumo
 from lcpersona.sim.sumo_net import Route, load_route, netconvert_binary
 from lcpersona.sim.traffic import EgoPose
 from lcpersona.vehicle import DEFAULT_VEHICLE
@@ -264,3 +265,23 @@ def test_sumo_reference_car_drives_the_route_and_counts_its_lane_changes(small_n
     # in traffic too it drives from the ego's start to the route's end, at no more than the limit
     assert a.distance == pytest.approx(route.length - a.start_s, abs=40.0)
     assert a.travel_time >= a.distance / (130 / 3.6) - 1.0
+
+
+def test_a_drive_that_stalls_stops_with_an_error(small_net: Path) -> None:
+    """An ego averaging under 0.5 m/s over 300 s of simulated time has stalled; at 0.6 m/s it has not."""
+    route = load_route(small_net)
+    for v, stalls in ((0.6, False), (0.3, True)):
+        with SumoTraffic(route, DEFAULT_VEHICLE, demand=EMPTY, seed=1) as traffic:
+            s = traffic.start(speed=v, min_start=300.0)
+            t = 0.0
+            with pytest.raises(TrafficError) if stalls else contextlib.nullcontext() as info:
+                while t < STALL_TIME + 20.0:
+                    t += 0.1
+                    s += 0.1 * v
+                    traffic.step(0.1, _pose(route, t, s, 0.0, v))
+        if stalls:
+            assert info is not None
+            assert str(info.value).startswith(f"the drive stalled: the ego moved {0.3 * STALL_TIME:.0f} m from t = ")
+            assert t == pytest.approx(STALL_TIME, abs=0.25)
+        else:
+            assert t > STALL_TIME + 19.0
