@@ -201,8 +201,10 @@ def _format_plan(res: PlannedLaneChange) -> str:
 def demo() -> None:
     """The README demo: the paper's presets and one planned lane change per style."""
     from lcpersona.demo import format_table, plan_lane_change
+    from lcpersona.files import prepare_output_dir
     from lcpersona.params import PAPER_TABLE, Level, Style
 
+    prepare_output_dir("demo-out", what="output folder")  # before anything is printed
     typer.echo("The paper's parameter presets (Table 'Representative Parameter Mapping'):")
     typer.echo(format_table(PAPER_TABLE))
     typer.echo("")
@@ -940,9 +942,11 @@ def classify(
             return
         typer.echo(_format_turn(passenger, result))
         return
-    if output and input is None:
+    if output is not None and input is None:
         raise RagError("--output needs --input FILE (a batch); a single command prints its answer.")
-    if output:
+    if output is not None:
+        if not output.strip():
+            raise RagError("--output is empty; give a file path for the JSON lines.")
         check_output_file(output)
     if input is None:
         check_command(text)

@@ -236,6 +236,12 @@ def read_csv(
     try:
         header = list(reader.fieldnames or [])
         for rec in reader:
+            n = sum(v is not None for k, v in rec.items() if k is not None) + len(rec.get(None) or [])
+            if None in rec or None in rec.values():  # more or fewer fields than the header names
+                raise error(
+                    f"{source} line {reader.line_num}: {n} field{'s' if n != 1 else ''}; "
+                    f"the header names {len(header)}."
+                )
             rows.append((reader.line_num, rec))
     except csv.Error as exc:  # raised before the line count moves on to the bad record
         line = reader.line_num + 1

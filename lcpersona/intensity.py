@@ -39,6 +39,7 @@ import numpy as np
 
 from lcpersona.errors import ParameterError
 from lcpersona.params import PARAM_NAMES, Level, Style, StyleParams
+from lcpersona.validation import shown, to_float
 
 __all__ = [
     "CURVE_POINTS",
@@ -87,7 +88,7 @@ class _Line:
 
     def at(self, x: float) -> float:
         y = self.a + self.b * x
-        value = math.exp(y) if self.log else y
+        value = math.exp(min(y, 700.0)) if self.log else y  # exp(710) overflows; clipped to high below
         return min(max(value, self.low), self.high)
 
 
@@ -165,17 +166,13 @@ class IntensityDial:
                 raise ParameterError(
                     f"{source}: style {st.value} must give a line for each of {', '.join(PARAM_NAMES)}."
                 )
-            try:
-                lines[st] = {
-                    n: _Line(float(raw[n]["a"]), float(raw[n]["b"]), float(raw[n]["low"]), float(raw[n]["high"]),
-                             bool(raw[n]["log"]))
-                    for n in PARAM_NAMES
-                }  # fmt: skip
-            except (KeyError, TypeError, ValueError):
+            lines[st] = {n: _line_in(raw[n], f"{source}: style {st.value}, {n}") for n in PARAM_NAMES}
+            count = spec.get("n_samples", 0)
+            if isinstance(count, bool) or not isinstance(count, int) or not 0 <= count <= 10**9:
                 raise ParameterError(
-                    f"{source}: style {st.value}: every line needs numbers a, b, low, high and a boolean log."
-                ) from None
-            counts[st] = int(spec.get("n_samples", 0))
+                    f"{source}: style {st.value}: n_samples must be an integer in [0, 1e9]. Got {shown(count)} instead."
+                )
+            counts[st] = count
         if not lines:
             raise ParameterError(f"{source}: the intensity dial has no styles.")
         return cls(lines, counts, source=source)
@@ -190,6 +187,27 @@ class IntensityDial:
         p = Path(path)
         text = read_text(p, what="the intensity dial", error=ParameterError)
         return cls.from_dict(parse_json(text, source=str(p), error=ParameterError), source=str(p))
+
+
+def _line_in(raw: Any, where: str) -> _Line:
+    """One dial line from its JSON object: finite numbers a, b, low <= high and a boolean log."""
+    if not isinstance(raw, dict) or not isinstance(raw.get("log"), bool):
+        raise ParameterError(f"{where}: a line needs numbers a, b, low, high and a boolean log.")
+    values = []
+    for key in ("a", "b", "low", "high"):
+        try:
+            v = to_float(raw.get(key))
+        except ValueError as exc:
+            raise ParameterError(
+                f"{where}: '{key}' must be a number; {exc}. Got {shown(raw.get(key))} instead."
+            ) from None
+        if not math.isfinite(v) or abs(v) > 1e12:
+            raise ParameterError(f"{where}: '{key}' must be a finite number within 1e12. Got {shown(v)} instead.")
+        values.append(v)
+    if values[2] > values[3]:
+        raise ParameterError(f"{where}: low must be <= high. Got [{values[2]:g}, {values[3]:g}].")
+    a, b, low, high = values
+    return _Line(a, b, low, high, raw["log"])
 
 
 def fit_dial(samples: Any, *, source: str = "sweep", alpha: float = DEFAULT_ALPHA) -> IntensityDial:

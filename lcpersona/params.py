@@ -410,6 +410,8 @@ class StyleTable(Mapping[Key, StyleParams]):
     def _from_json(cls, data: Any, *, source: str) -> StyleTable:
         if not isinstance(data, dict) or not isinstance(data.get("rows"), list):
             raise ParameterError(f"{source}: expected a JSON object with a 'rows' list.")
+        if not data["rows"]:
+            raise ParameterError(f"{source}: the style table has no rows.")
         rows: dict[Key, StyleParams] = {}
         kpis: dict[Key, dict[str, float]] = {}
         for i, row in enumerate(data["rows"]):

@@ -216,8 +216,13 @@ class TaskRunner(Generic[P, R]):
                     "expected a running scheduler at tcp://HOST:PORT."
                 ) from None
             except (ValueError, TypeError) as exc:
+                # Dask repeats the address without its scheme: its user-info is masked here
+                detail = _first_line(exc)
+                userinfo = self.scheduler.rpartition("@")[0].rpartition("//")[2]
+                if userinfo:
+                    detail = detail.replace(userinfo, "***")
                 raise DatasetError(
-                    f"bad Dask scheduler address {self.scheduler!r} ({_first_line(exc)}); expected tcp://HOST:PORT."
+                    f"bad Dask scheduler address {self.scheduler!r} ({detail}); expected tcp://HOST:PORT."
                 ) from None
         cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True, dashboard_address=None)
         return Client(cluster), cluster

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from lcpersona.errors import InteropError
+from lcpersona.errors import InteropError, LcPersonaError
 from lcpersona.safety.geometry import body_center, box_corners, polygons_overlap
 from lcpersona.sim.road import PolylineLine, Road
 from lcpersona.sim.scenario import EgoSpec, Scenario
@@ -243,6 +243,18 @@ def load_commonroad(path: str | Path, *, planning_problem: int | None = None) ->
     """Read a CommonRoad scenario file and build the road, traffic and ego start from it."""
     p = Path(path)
     sc, pps = _read(p)
+    try:
+        return _scene(p, sc, pps, planning_problem)
+    except LcPersonaError:
+        raise
+    except Exception as exc:  # shapely, Qhull, NumPy on values the checks below do not name
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise InteropError(
+            f"{p}: the scenario's geometry cannot be used ({type(exc).__name__}: {first[:160]})."
+        ) from None
+
+
+def _scene(p: Path, sc: Any, pps: Any, planning_problem: int | None) -> CommonRoadScene:
     problems = pps.planning_problem_dict
     if not problems:
         raise InteropError(f"{p}: the scenario has no planning problem (no initial state for the ego).")
@@ -297,6 +309,9 @@ def load_commonroad(path: str | Path, *, planning_problem: int | None = None) ->
         cv = np.asarray(ll.center_vertices, dtype=float)
         starts.append(max(0.0, ref.to_sl(float(cv[0, 0]), float(cv[0, 1]))[0]) if starts else 0.0)
     v0 = _centre(init.velocity)
+    if any(v is not None and not (math.isfinite(v) and 0.0 < v <= MAX_INITIAL_SPEED) for v in limits):
+        raise InteropError(f"{p}: a MAX_SPEED sign allows {max(v for v in limits if v is not None):g} m/s; allowed: "
+                           f"(0, {MAX_INITIAL_SPEED:.1f}] m/s (250 km/h).")  # fmt: skip
     known = [v for v in limits if v is not None]
     fill = min(known) if known else max(v0, ADVISORY_SPEED)
     filled: list[float] = []
@@ -321,6 +336,11 @@ def load_commonroad(path: str | Path, *, planning_problem: int | None = None) ->
         bad = next((a for a in ("t", "x", "y", "yaw", "v") if not np.all(np.isfinite(getattr(tr, a)))), None)
         if bad is not None:
             raise InteropError(f"{p}: obstacle {tr.name[1:]} has a {_STATE_NAMES[bad]} that is not a finite number.")
+        if not all(math.isfinite(d) and 0.1 <= d <= MAX_OBSTACLE_SIZE for d in (tr.length, tr.width)):
+            raise InteropError(
+                f"{p}: obstacle {tr.name[1:]} is {tr.length:g} m x {tr.width:g} m; allowed: 0.1 to "
+                f"{MAX_OBSTACLE_SIZE:g} m each."
+            )
     goal_end = 0
     for st in problems[pid].goal.state_list:
         ts = getattr(st, "time_step", None)
@@ -349,6 +369,8 @@ def load_commonroad(path: str | Path, *, planning_problem: int | None = None) ->
 MAX_INITIAL_SPEED = 250.0 / 3.6
 #: the longest time step a CommonRoad scenario may have [s] (the benchmark's are 0.1 s or 0.2 s)
 MAX_TIME_STEP = 1.0
+#: the largest obstacle a scenario may carry [m] (a road train is about 50 m long)
+MAX_OBSTACLE_SIZE = 60.0
 _STATE_NAMES = {"t": "time step", "x": "position", "y": "position", "yaw": "orientation", "v": "velocity"}
 
 
@@ -368,6 +390,8 @@ def _check_state(p: Path, what: str, *, position: tuple[float, float], velocity:
     lo, hi = _range(orientation)
     if not (math.isfinite(lo) and math.isfinite(hi)):
         raise InteropError(f"{p}: {what} has an orientation that is not a finite number. Got {orientation!r}.")
+    if velocity is None:
+        raise InteropError(f"{p}: {what} has no velocity; lcpersona starts the ego at the recorded speed.")
     v_lo, v_hi = _range(velocity)
     if not all(math.isfinite(v) and 0.0 <= v <= MAX_INITIAL_SPEED for v in (v_lo, v_hi)):
         raise InteropError(

@@ -221,7 +221,10 @@ def _parse(raw: Any, source: str) -> Scenario:
         else:
             k = _num(t, "spacing", where, source, lo=-100.0, hi=100.0)
             s = ego.s + k * (ego.speed - speed) * ttc
-        name = str(t.get("name", f"V{i + 1}"))
+        raw_name = t.get("name", f"V{i + 1}")
+        if isinstance(raw_name, bool) or not isinstance(raw_name, (str, int)) or not 0 < len(str(raw_name)) <= 64:
+            raise _err(source, f"{where}.name", "a string of 1 to 64 characters", raw_name)
+        name = str(raw_name)
         driver = t.get("driver", "scripted")
         if driver not in DRIVERS:
             raise _err(source, f"{where}.driver", f"one of {', '.join(DRIVERS)}", driver)
@@ -261,8 +264,11 @@ def _parse(raw: Any, source: str) -> Scenario:
             else None
         ),
     )
+    name = top.get("name", Path(source).stem)
+    if not isinstance(name, str) or not 0 < len(name) <= 200:
+        raise _err(source, "name", "a string of 1 to 200 characters", name)
     return Scenario(
-        name=str(top.get("name", Path(source).stem)),
+        name=name,
         road=road,
         speed_limit=_num(top, "speed_limit_kmh", "", source, lo=10.0, hi=300.0, default=130.0) * KMH,
         duration=_num(top, "duration", "", source, lo=1.0, hi=3600.0, default=30.0),
@@ -319,7 +325,13 @@ class _Loader(yaml.SafeLoader):
 
     def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
         """Decimal, as in YAML 1.2 (PyYAML reads ``012`` as octal 10)."""
-        return int(str(self.construct_scalar(node)))
+        text = str(self.construct_scalar(node))
+        try:
+            return int(text)
+        except ValueError:  # more than Python's 4,300 digits
+            raise yaml.constructor.ConstructorError(
+                None, None, f"an integer of {len(text.lstrip('+-')):,} digits is too long", node.start_mark
+            ) from None
 
 
 _Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
@@ -391,8 +403,8 @@ def load_scenario(path: str | Path) -> Scenario:
             data = tomllib.loads(text)
         else:
             data = parse_json(text, source=str(p), error=ScenarioError)
-    except (yaml.YAMLError, tomllib.TOMLDecodeError, RecursionError) as exc:
-        first = str(exc).strip().splitlines()[0]
+    except (yaml.YAMLError, tomllib.TOMLDecodeError, RecursionError, ValueError) as exc:  # ValueError: 4,300 digits
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0].split(": value has")[0]
         raise ScenarioError(f"{p}: not a valid {suffix[1:].upper()} file ({first}).") from None
     return _parse(data, str(p))
 

@@ -423,6 +423,26 @@ def _edge(net: Any, eid: str, path: Path) -> Any:
     return net.getEdge(eid)
 
 
+def _check_numbers(
+    chain: list[Any], n_through: int, pts: list[tuple[float, float]], widths: list[float], limits: list[float]
+) -> None:
+    """A network file's numbers along the route are usable: finite shapes, every through lane
+    0-10 m wide and longer than 0, speed limits in (0, 100] m/s."""
+    if not np.all(np.isfinite(np.asarray(pts, dtype=float))):
+        raise NetworkError("the route's lane shapes hold a coordinate that is not a finite number.")
+    for e in chain:
+        for lane in e.getLanes()[len(e.getLanes()) - n_through :]:
+            w, length, v = lane.getWidth(), lane.getLength(), lane.getSpeed()
+            if not (math.isfinite(w) and 0.0 < w <= 10.0):
+                raise NetworkError(f"lane '{lane.getID()}' is {w} m wide; allowed: (0, 10] m.")
+            if not (math.isfinite(length) and length > 0.0):
+                raise NetworkError(f"lane '{lane.getID()}' is {length} m long; allowed: > 0 m.")
+            if not (math.isfinite(v) and 0.0 < v <= 100.0):
+                raise NetworkError(f"lane '{lane.getID()}' allows {v} m/s; allowed: (0, 100] m/s.")
+    if not all(math.isfinite(v) for v in limits):
+        raise NetworkError("the route's speed limits are not finite numbers.")
+
+
 def load_route(net_path: str | Path, start: str | None = None, end: str | None = None) -> Route:
     """The route from edge ``start`` to edge ``end`` of a SUMO network (both None: the longest
     path), with the road of its through lanes."""
@@ -469,6 +489,7 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
                 pts.extend(with_internal.getShape())
     if len(chain) == 1 and len(pts) < 2:
         raise NetworkError(f"edge '{chain[0].getID()}' has no lane shape to drive along.")
+    _check_numbers(chain, n_through, pts, widths, limits)
     width = float(np.median(widths))
     if not 2.5 <= width <= 6.0:
         raise NetworkError(f"the route's lanes are {width:.2f} m wide; lcpersona drives lanes of 2.5-6.0 m.")
