@@ -39,6 +39,15 @@ def _scenario(body: str) -> bytes:
 SCENARIO_OK_HEAD = "ego: {lane: 0, s: 0, speed_kmh: 100}\n"
 
 
+def _dial(**line: object) -> bytes:
+    from lcpersona.intensity import derived_dial
+
+    data = json.loads(json.dumps(derived_dial().to_dict()))
+    first = next(iter(data["styles"].values()))["params"]["w_s"]
+    first.update(line)
+    return json.dumps(data).encode()
+
+
 def _big_int_table() -> bytes:
     rows = [{"style": s.value, "level": lv.value, "params": p.to_dict()} for (s, lv), p in PAPER_TABLE.items()]
     rows[0]["params"]["w_s"] = int("9" * 400)
@@ -71,6 +80,16 @@ CASES: list[Case] = [
         "normal,L2,0.", "normal,L2," + HUGE + ".", 1)).encode())], "Got inf instead."),
     ("table duplicate key", lambda t: ["presets", "--table", _file(t, "t.json", b'{"rows": [], "rows": []}')],
      "not valid JSON (duplicate key 'rows')"),
+    ("table no rows", lambda t: ["presets", "--table", _file(t, "t.json", b'{"rows": []}')], "has no rows"),
+    ("table csv extra field", lambda t: ["presets", "--table", _file(t, "t.csv", (_CSV_HEAD + _CSV_ROW.rstrip()
+                                                                                 + ",7\n").encode())],
+     "line 2: 15 fields; the header names 14."),
+    ("dial nested", lambda t: ["presets", "--intensity", "--dial", _file(t, "d.json", b"[" * 100_000)],
+     "not valid JSON (nested too deeply)"),
+    ("dial line overflow", lambda t: ["presets", "--intensity", "--dial", _file(t, "d.json", _dial(b=1e13))],
+     "'b' must be a finite number within 1e12"),
+    ("dial quoted number", lambda t: ["presets", "--intensity", "--dial", _file(t, "d.json", _dial(a="1.0"))],
+     "'a' must be a number; a quoted string"),
     # ------------------------------------------------------------------- plan
     ("nan speed", lambda t: ["plan", "--speed", "nan"], "Invalid value for '--speed'"),
     ("inf speed", lambda t: ["plan", "--speed", "inf"], "Invalid value for '--speed'"),
@@ -108,6 +127,14 @@ CASES: list[Case] = [
         "duration: 20\n" + SCENARIO_OK_HEAD + "duration: 30\n"))], "duplicate key 'duration' (first on line 1)"),
     ("scenario yes is not a bool", lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
         "ego: {lane: 0, s: 0, speed_kmh: no}\n"))], "'ego.speed_kmh' must be a number in [0, 250]. Got 'no' instead."),
+    ("scenario 200k-digit integer", lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
+        "duration: " + "9" * 200_000 + "\n" + SCENARIO_OK_HEAD))], "an integer of 200,000 digits is too long"),
+    ("toml 200k-digit integer", lambda t: ["drive", "--scenario", _file(t, "s.toml", _scenario(
+        "duration = " + "9" * 200_000 + "\n"))], "not a valid TOML file (Exceeds the limit (4300 digits)"),
+    ("scenario name is a list", lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
+        "name: &a [[x, x], [x, x]]\n" + SCENARIO_OK_HEAD))], "'name' must be a string of 1 to 200 characters"),
+    ("scenario name is a mapping", lambda t: ["drive", "--scenario", _file(t, "s.yaml", _scenario(
+        "name: {a: 1}\n" + SCENARIO_OK_HEAD))], "'name' must be a string of 1 to 200 characters"),
     ("params binary", lambda t: ["drive", "--params", _file(t, "p.json", BINARY)], "is a binary file"),
     ("params latin-1", lambda t: ["drive", "--params", _file(t, "p.json", LATIN1)], "is not UTF-8 text"),
     ("scenario binary", lambda t: ["drive", "--scenario", _file(t, "s.yaml", BINARY)], "is a binary file"),
@@ -156,6 +183,11 @@ CASES: list[Case] = [
      "line 2: not a valid CSV (a field is longer than 131,072 characters)"),
     ("unreachable scheduler leaves no store", lambda t: ["sweep", "--n", "1", "--out", str(t / "o"),
                                                          "--scheduler", "::nonsense::"], "bad Dask scheduler"),
+    ("design csv extra field", lambda t: ["sweep", "--design", "file", "--design-file", _file(
+        t, "d.csv", (",".join(_P) + "\n" + ",".join(str(v) for v in _P.values()) + ",1\n").encode()),
+        "--out", str(t / "o")], "line 2: 13 fields; the header names 12."),
+    ("scheduler password", lambda t: ["sweep", "--n", "1", "--out", str(t / "o"), "--scheduler",
+                                      "tcp://bob:hunter2@127.0.0.1:9 x"], "bad Dask scheduler address"),
     ("huge factorial", lambda t: ["sweep", "--design", "factorial", "--factors",
                                   "w_s,w_v,w_a,w_j,a_min,a_max,w_l,w_dl,w_ddl,w_dddl,delta_adc,dl_max",
                                   "--out", str(t / "o")], "at most 1,000,000 are allowed"),
@@ -176,6 +208,8 @@ CASES: list[Case] = [
     ("input missing", lambda t: ["classify", "--input", str(t / "none.txt")], "No such file or directory"),
     ("output in /proc", lambda t: ["classify", "--input", _file(t, "c.txt", b"hurry up\n"), "--output",
                                    "/proc/lcp/out.jsonl"], "does not exist"),
+    ("empty output path", lambda t: ["classify", "--input", _file(t, "c.txt", b"hurry up\n"), "--output", ""],
+     "--output is empty; give a file path"),
     ("output is a folder", lambda t: ["classify", "--input", _file(t, "c.txt", b"hurry up\n"), "--output",
                                       str(t / "dir.json")], "is an existing folder"),
     ("bad base url", lambda t: ["classify", "hurry", "--backend", "openai", "--base-url", "http://[::1"],

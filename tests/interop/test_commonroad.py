@@ -324,3 +324,29 @@ def test_an_impossible_initial_state_or_time_step_is_refused(
     res = runner.invoke(app, ["drive", "--commonroad", str(path), "--out", str(tmp_path / "o")])
     assert res.exit_code == 2 and res.stderr.count("\n") == 1 and "Traceback" not in res.stderr
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("pattern", "replacement", "message"),
+    [
+        (r"(<additionalValue>)[^<]*(</additionalValue>)", r"\g<1>1000000\g<2>", r"a MAX_SPEED sign allows 1e\+06 m/s"),
+        (r"(<dynamicObstacle.*?<length>)[^<]*(</length>)", r"\g<1>1000000\g<2>", r"is 1e\+06 m x 1.8 m; allowed: 0.1"),
+        (r"(<dynamicObstacle.*?<width>)[^<]*(</width>)", r"\g<1>inf\g<2>", r"m x inf m; allowed: 0.1 to 60 m"),
+        (
+            r"(<lanelet id=\"\d+\">\s*<leftBound>\s*<point>\s*<x>)[^<]*(</x>)",
+            r"\g<1>inf\g<2>",
+            r"(not a readable CommonRoad scenario|the scenario's geometry cannot be used|is on no lanelet)",
+        ),
+    ],
+)
+def test_impossible_signs_obstacles_and_lanelets_are_refused(
+    built_highway: BuiltHighway, tmp_path: Path, pattern: str, replacement: str, message: str
+) -> None:
+    text = built_highway.path.read_text()
+    bad = re.sub(pattern, replacement, text, count=1, flags=re.S)
+    assert bad != text
+    path = tmp_path / "bad.xml"
+    path.write_text(bad)
+    with pytest.raises(InteropError, match=message) as info:
+        load_commonroad(path)
+    assert "\n" not in str(info.value)
