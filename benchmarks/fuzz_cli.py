@@ -1467,7 +1467,9 @@ def file_cases(base: Base) -> list[Case]:
         assert isinstance(text0, str)
         new = change(text0)
         tree[key_] = new.encode("latin-1") if label == "latin1-flags" else new
-        expect = "either" if label in ("flag-line-200k",) else "error"
+        # docs/reliability.md: a checkout's .pb.txt may carry fields lcpersona's .proto subset lacks (a
+        # newer Apollo's), and a stock planning.conf without the two flags gives Apollo's defaults
+        expect = "either" if label in ("flag-line-200k", "unknown-field", "flag-missing") else "error"
         add(f"import-apollo:{label}", ["import", "apollo", "ap"], tree, expect=expect)
     tree = apollo_tree()
     tree["ap/lcpersona_export.json"] = "{not json"

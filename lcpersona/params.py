@@ -354,11 +354,16 @@ class StyleTable(Mapping[Key, StyleParams]):
                 "style": k[0].value,
                 "level": k[1].value,
                 "params": self._rows[k].to_dict(),
-                **({"kpis": self._kpis[k]} if k in self._kpis else {}),
+                # a KPI that was not measured (NaN) is null: the file stays JSON (NaN is not)
+                **(
+                    {"kpis": {n: v if math.isfinite(v) else None for n, v in self._kpis[k].items()}}
+                    if k in self._kpis
+                    else {}
+                ),
             }
             for k in self
         ]
-        return json.dumps({"name": self.name, "level_rule": self.level_rule, "rows": rows}, indent=2)
+        return json.dumps({"name": self.name, "level_rule": self.level_rule, "rows": rows}, indent=2, allow_nan=False)
 
     def to_csv(self) -> str:
         records = self.to_records()
@@ -424,8 +429,8 @@ class StyleTable(Mapping[Key, StyleParams]):
             if not isinstance(row["params"], dict):
                 raise ParameterError(f"{where}: 'params' must be an object with the 12 parameters.")
             rows[key] = _params_in(row["params"], where)
-            if isinstance(row.get("kpis"), dict):
-                kpis[key] = {k: float(v) for k, v in row["kpis"].items() if _is_number(v)}
+            if "kpis" in row:
+                kpis[key] = _kpis_in(row["kpis"], where)
         return cls(
             rows,
             name=str(data.get("name", Path(source).stem)),
@@ -471,6 +476,24 @@ def _params_in(data: Mapping[str, Any], where: str, *, strings: bool = False) ->
     except ParameterError as exc:
         msg = str(exc)
         raise ParameterError(msg if msg.startswith(where) else f"{where}: {msg}") from None
+
+
+def _kpis_in(raw: Any, where: str) -> dict[str, float]:
+    """A row's KPIs: an object of finite numbers (null: not measured, kept as NaN)."""
+    if not isinstance(raw, dict):
+        raise ParameterError(f"{where}: 'kpis' must be an object of numbers. Got {shown(raw)} instead.")
+    out: dict[str, float] = {}
+    for name, v in raw.items():
+        if v is None:
+            out[name] = math.nan
+            continue
+        try:
+            out[name] = to_float(v)
+        except ValueError as exc:
+            raise ParameterError(f"{where}: KPI {name!r} must be a number; {exc}. Got {shown(v)} instead.") from None
+        if not math.isfinite(out[name]):
+            raise ParameterError(f"{where}: KPI {name!r} must be a finite number or null. Got {shown(v)} instead.")
+    return out
 
 
 def _is_number(v: Any) -> bool:

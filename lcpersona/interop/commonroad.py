@@ -29,6 +29,7 @@ as traffic, the planning problem's initial state as the ego's, and the ego's dri
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -269,6 +270,10 @@ def _scene(p: Path, sc: Any, pps: Any, planning_problem: int | None) -> CommonRo
     init = problems[pid].initial_state
     net = sc.lanelet_network
     _check_time_step(sc.dt, p)
+    if not _states_velocity(p, int(pid)):  # commonroad-io fills a missing one in as 0 m/s
+        raise InteropError(
+            f"{p}: planning problem {pid}'s initial state has no velocity; lcpersona starts the ego at it."
+        )
     x0, y0 = _point(init.position)
     _check_state(p, "the planning problem's initial state", position=(x0, y0), velocity=init.velocity,
                  orientation=init.orientation)  # fmt: skip
@@ -372,6 +377,16 @@ MAX_TIME_STEP = 1.0
 #: the largest obstacle a scenario may carry [m] (a road train is about 50 m long)
 MAX_OBSTACLE_SIZE = 60.0
 _STATE_NAMES = {"t": "time step", "x": "position", "y": "position", "yaw": "orientation", "v": "velocity"}
+
+
+def _states_velocity(p: Path, pid: int) -> bool:
+    """Whether the file itself gives planning problem ``pid``'s initial velocity."""
+    text = p.read_text(encoding="utf-8", errors="replace")
+    block = re.search(rf'<planningProblem\s+id="{pid}"\s*>(.*?)</planningProblem>', text, flags=re.S)
+    if block is None:
+        return True  # another layout: trust the reader
+    init = re.search(r"<initialState>(.*?)</initialState>", block.group(1), flags=re.S)
+    return init is None or "<velocity>" in init.group(1)
 
 
 def _check_time_step(dt: Any, p: Path) -> None:

@@ -423,15 +423,16 @@ def _edge(net: Any, eid: str, path: Path) -> Any:
     return net.getEdge(eid)
 
 
-def _check_numbers(
-    chain: list[Any], n_through: int, pts: list[tuple[float, float]], widths: list[float], limits: list[float]
-) -> None:
-    """A network file's numbers along the route are usable: finite shapes, every through lane
-    0-10 m wide and longer than 0, speed limits in (0, 100] m/s."""
+def _check_numbers(net: Any, pts: list[tuple[float, float]], limits: list[float]) -> None:
+    """A network file's numbers are usable: finite node coordinates and lane shapes, every lane
+    (0, 10] m wide and longer than 0, every speed limit in (0, 100] m/s."""
+    for node in net.getNodes():
+        if not all(math.isfinite(c) for c in node.getCoord()):
+            raise NetworkError(f"junction '{node.getID()}' has a coordinate that is not a finite number.")
     if not np.all(np.isfinite(np.asarray(pts, dtype=float))):
         raise NetworkError("the route's lane shapes hold a coordinate that is not a finite number.")
-    for e in chain:
-        for lane in e.getLanes()[len(e.getLanes()) - n_through :]:
+    for e in net.getEdges():
+        for lane in e.getLanes():
             w, length, v = lane.getWidth(), lane.getLength(), lane.getSpeed()
             if not (math.isfinite(w) and 0.0 < w <= 10.0):
                 raise NetworkError(f"lane '{lane.getID()}' is {w} m wide; allowed: (0, 10] m.")
@@ -489,7 +490,7 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
                 pts.extend(with_internal.getShape())
     if len(chain) == 1 and len(pts) < 2:
         raise NetworkError(f"edge '{chain[0].getID()}' has no lane shape to drive along.")
-    _check_numbers(chain, n_through, pts, widths, limits)
+    _check_numbers(net, pts, limits)
     width = float(np.median(widths))
     if not 2.5 <= width <= 6.0:
         raise NetworkError(f"the route's lanes are {width:.2f} m wide; lcpersona drives lanes of 2.5-6.0 m.")
