@@ -270,6 +270,7 @@ def _scene(p: Path, sc: Any, pps: Any, planning_problem: int | None) -> CommonRo
     init = problems[pid].initial_state
     net = sc.lanelet_network
     _check_time_step(sc.dt, p)
+    _check_signs(net, p)
     if not _states_velocity(p, int(pid)):  # commonroad-io fills a missing one in as 0 m/s
         raise InteropError(
             f"{p}: planning problem {pid}'s initial state has no velocity; lcpersona starts the ego at it."
@@ -314,7 +315,7 @@ def _scene(p: Path, sc: Any, pps: Any, planning_problem: int | None) -> CommonRo
         cv = np.asarray(ll.center_vertices, dtype=float)
         starts.append(max(0.0, ref.to_sl(float(cv[0, 0]), float(cv[0, 1]))[0]) if starts else 0.0)
     v0 = _centre(init.velocity)
-    if any(v is not None and not (math.isfinite(v) and 0.0 < v <= MAX_INITIAL_SPEED) for v in limits):
+    if any(v is not None and not (math.isfinite(v) and MIN_SPEED_LIMIT <= v <= MAX_INITIAL_SPEED) for v in limits):
         raise InteropError(f"{p}: a MAX_SPEED sign allows {max(v for v in limits if v is not None):g} m/s; allowed: "
                            f"(0, {MAX_INITIAL_SPEED:.1f}] m/s (250 km/h).")  # fmt: skip
     known = [v for v in limits if v is not None]
@@ -339,6 +340,8 @@ def _scene(p: Path, sc: Any, pps: Any, planning_problem: int | None) -> CommonRo
     tracks = [_track(o, dt) for o in sc.dynamic_obstacles]
     for tr in tracks:
         bad = next((a for a in ("t", "x", "y", "yaw", "v") if not np.all(np.isfinite(getattr(tr, a)))), None)
+        if bad is None and np.any(np.abs(tr.yaw) > MAX_ORIENTATION + 2 * math.pi * len(tr.yaw)):
+            bad = "yaw"  # unwrapped: at most a turn per state beyond the largest heading
         if bad is not None:
             raise InteropError(f"{p}: obstacle {tr.name[1:]} has a {_STATE_NAMES[bad]} that is not a finite number.")
         if not all(math.isfinite(d) and 0.1 <= d <= MAX_OBSTACLE_SIZE for d in (tr.length, tr.width)):
@@ -374,9 +377,32 @@ def _scene(p: Path, sc: Any, pps: Any, planning_problem: int | None) -> CommonRo
 MAX_INITIAL_SPEED = 250.0 / 3.6
 #: the longest time step a CommonRoad scenario may have [s] (the benchmark's are 0.1 s or 0.2 s)
 MAX_TIME_STEP = 1.0
+#: the lowest speed limit a MAX_SPEED sign may give [m/s] (walking pace)
+MIN_SPEED_LIMIT = 1.0
+#: the largest heading a state may give [rad]: any heading is within a turn of 0; beyond this the
+#: value has lost its precision (a float of 1e308 rad says nothing about the direction)
+MAX_ORIENTATION = 100.0
 #: the largest obstacle a scenario may carry [m] (a road train is about 50 m long)
 MAX_OBSTACLE_SIZE = 60.0
 _STATE_NAMES = {"t": "time step", "x": "position", "y": "position", "yaw": "orientation", "v": "velocity"}
+
+
+def _check_signs(net: Any, p: Path) -> None:
+    """Every MAX_SPEED sign of the network gives a limit in [MIN_SPEED_LIMIT, 250 km/h]."""
+    for sign in getattr(net, "traffic_signs", []):
+        for el in getattr(sign, "traffic_sign_elements", []):
+            if getattr(el.traffic_sign_element_id, "name", "") != "MAX_SPEED" or not el.additional_values:
+                continue
+            raw = el.additional_values[0]
+            try:
+                v = float(raw)
+            except (TypeError, ValueError):
+                v = math.nan
+            if not (math.isfinite(v) and MIN_SPEED_LIMIT <= v <= MAX_INITIAL_SPEED):
+                raise InteropError(
+                    f"{p}: traffic sign {sign.traffic_sign_id} (MAX_SPEED) gives {raw!s:.30} m/s; allowed: "
+                    f"{MIN_SPEED_LIMIT:g} to {MAX_INITIAL_SPEED:.1f} m/s (250 km/h)."
+                )
 
 
 def _states_velocity(p: Path, pid: int) -> bool:
@@ -403,8 +429,10 @@ def _check_state(p: Path, what: str, *, position: tuple[float, float], velocity:
     if not all(math.isfinite(c) for c in position):
         raise InteropError(f"{p}: {what} has a position that is not finite. Got {position!r}.")
     lo, hi = _range(orientation)
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise InteropError(f"{p}: {what} has an orientation that is not a finite number. Got {orientation!r}.")
+    if not all(math.isfinite(v) and abs(v) <= MAX_ORIENTATION for v in (lo, hi)):
+        raise InteropError(
+            f"{p}: {what} has orientation {orientation!r}; allowed: a finite angle within +-{MAX_ORIENTATION:g} rad."
+        )
     if velocity is None:
         raise InteropError(f"{p}: {what} has no velocity; lcpersona starts the ego at the recorded speed.")
     v_lo, v_hi = _range(velocity)

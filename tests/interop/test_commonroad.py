@@ -329,7 +329,11 @@ def test_an_impossible_initial_state_or_time_step_is_refused(
 @pytest.mark.parametrize(
     ("pattern", "replacement", "message"),
     [
-        (r"(<additionalValue>)[^<]*(</additionalValue>)", r"\g<1>1000000\g<2>", r"a MAX_SPEED sign allows 1e\+06 m/s"),
+        (
+            r"(<additionalValue>)[^<]*(</additionalValue>)",
+            r"\g<1>1000000\g<2>",
+            r"traffic sign \d+ \(MAX_SPEED\) gives 1000000 m/s; allowed: 1 to 69.4",
+        ),
         (r"(<dynamicObstacle.*?<length>)[^<]*(</length>)", r"\g<1>1000000\g<2>", r"is 1e\+06 m x 1.8 m; allowed: 0.1"),
         (r"(<dynamicObstacle.*?<width>)[^<]*(</width>)", r"\g<1>inf\g<2>", r"m x inf m; allowed: 0.1 to 60 m"),
         (
