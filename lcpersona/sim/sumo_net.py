@@ -423,16 +423,29 @@ def _edge(net: Any, eid: str, path: Path) -> Any:
     return net.getEdge(eid)
 
 
+#: the largest coordinate a network may hold [m]: 10,000 km from its origin (UTM eastings are below 1e6)
+MAX_COORDINATE = 1e7
+
+
 def _check_numbers(net: Any, pts: list[tuple[float, float]], limits: list[float]) -> None:
     """A network file's numbers are usable: finite node coordinates and lane shapes, every lane
     (0, 10] m wide and longer than 0, every speed limit in (0, 100] m/s."""
     for node in net.getNodes():
-        if not all(math.isfinite(c) for c in node.getCoord()):
-            raise NetworkError(f"junction '{node.getID()}' has a coordinate that is not a finite number.")
+        if not all(math.isfinite(c) and abs(c) <= MAX_COORDINATE for c in node.getCoord()):
+            raise NetworkError(
+                f"junction '{node.getID()}' lies at {node.getCoord()}; allowed: finite coordinates within "
+                f"{MAX_COORDINATE:g} m."
+            )
     if not np.all(np.isfinite(np.asarray(pts, dtype=float))):
         raise NetworkError("the route's lane shapes hold a coordinate that is not a finite number.")
     for e in net.getEdges():
         for lane in e.getLanes():
+            shape = np.asarray(lane.getShape(), dtype=float)
+            if not (np.all(np.isfinite(shape)) and np.all(np.abs(shape) <= MAX_COORDINATE)):
+                raise NetworkError(
+                    f"lane '{lane.getID()}' has a shape point that is not a finite coordinate within "
+                    f"{MAX_COORDINATE:g} m."
+                )
             w, length, v = lane.getWidth(), lane.getLength(), lane.getSpeed()
             if not (math.isfinite(w) and 0.0 < w <= 10.0):
                 raise NetworkError(f"lane '{lane.getID()}' is {w} m wide; allowed: (0, 10] m.")
