@@ -171,11 +171,21 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     return _write(path, lambda p: open(p, "wb"), data)
 
 
+#: the largest user file read [bytes]: a million-sample design as CSV is about 250 MB
+MAX_INPUT_BYTES = 512 * 1024 * 1024
+
+
 def read_text(path: str | Path, *, what: str, error: type[E], allow_empty: bool = False) -> str:
     """The UTF-8 text of ``path``; raise ``error`` with one line naming the file when it is
-    missing, unreadable, a folder, binary (NUL bytes), not UTF-8, or (unless ``allow_empty``) empty."""
+    missing, unreadable, a folder, larger than MAX_INPUT_BYTES, binary (NUL bytes), not UTF-8, or
+    (unless ``allow_empty``) empty."""
     p = Path(path)
     try:
+        size = p.stat().st_size if p.is_file() else 0
+        if size > MAX_INPUT_BYTES:
+            raise error(
+                f"{p}: {what} has {size / 2**20:,.0f} MiB; at most {MAX_INPUT_BYTES // 2**20} MiB are read."
+            )
         raw = p.read_bytes()
     except IsADirectoryError:
         raise error(f"{p}: cannot read {what} (it is a folder).") from None

@@ -39,6 +39,12 @@ def _scenario(body: str) -> bytes:
 SCENARIO_OK_HEAD = "ego: {lane: 0, s: 0, speed_kmh: 100}\n"
 
 
+def _sparse(path: Path, size: int) -> str:
+    with open(path, "wb") as fh:
+        fh.truncate(size)  # a sparse file: no disk used
+    return str(path)
+
+
 def _dial(**line: object) -> bytes:
     from lcpersona.intensity import derived_dial
 
@@ -80,6 +86,8 @@ CASES: list[Case] = [
         "normal,L2,0.", "normal,L2," + HUGE + ".", 1)).encode())], "Got inf instead."),
     ("table duplicate key", lambda t: ["presets", "--table", _file(t, "t.json", b'{"rows": [], "rows": []}')],
      "not valid JSON (duplicate key 'rows')"),
+    ("table over 512 MiB", lambda t: ["presets", "--table", _sparse(t / "t.json", 600 << 20)],
+     "has 600 MiB; at most 512 MiB are read."),
     ("table no rows", lambda t: ["presets", "--table", _file(t, "t.json", b'{"rows": []}')], "has no rows"),
     ("table csv extra field", lambda t: ["presets", "--table", _file(t, "t.csv", (_CSV_HEAD + _CSV_ROW.rstrip()
                                                                                  + ",7\n").encode())],
