@@ -20,6 +20,7 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts carry units in square brackets ([m/s]): print them, not markup
     help="Personalised highway lane changes.",
 )
 
@@ -1068,7 +1069,7 @@ def eval(
     typer.echo(f"written: {path} and confusion matrices in {out}/")
 
 
-rag_app = typer.Typer(no_args_is_help=True, help="The RAG dataset: export, index, generate.")
+rag_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="The RAG dataset: export, index, generate.")
 app.add_typer(rag_app, name="rag")
 
 
@@ -1085,8 +1086,12 @@ def rag_export(out: Annotated[str, typer.Option(help="Output .jsonl")] = "rag_da
     typer.echo(f"{len(items)} commands -> {out}")
 
 
-export_app = typer.Typer(no_args_is_help=True, help="Write a parameter set for another planner (apollo).")
-import_app = typer.Typer(no_args_is_help=True, help="Read a parameter set from another planner's files (apollo).")
+export_app = typer.Typer(
+    no_args_is_help=True, rich_markup_mode=None, help="Write a parameter set for another planner (apollo)."
+)
+import_app = typer.Typer(
+    no_args_is_help=True, rich_markup_mode=None, help="Read a parameter set from another planner's files (apollo)."
+)
 app.add_typer(export_app, name="export")
 app.add_typer(import_app, name="import")
 
@@ -1143,7 +1148,7 @@ def import_apollo(
         typer.echo(f"  {name:<10} {value:g}{note}")
 
 
-profile_app = typer.Typer(no_args_is_help=True, help="Passenger profiles: show, reset.")
+profile_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="Passenger profiles: show, reset.")
 app.add_typer(profile_app, name="profile")
 
 

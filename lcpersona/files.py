@@ -183,9 +183,7 @@ def read_text(path: str | Path, *, what: str, error: type[E], allow_empty: bool 
     try:
         size = p.stat().st_size if p.is_file() else 0
         if size > MAX_INPUT_BYTES:
-            raise error(
-                f"{p}: {what} has {size / 2**20:,.0f} MiB; at most {MAX_INPUT_BYTES // 2**20} MiB are read."
-            )
+            raise error(f"{p}: {what} has {size / 2**20:,.0f} MiB; at most {MAX_INPUT_BYTES // 2**20} MiB are read.")
         raw = p.read_bytes()
     except IsADirectoryError:
         raise error(f"{p}: cannot read {what} (it is a folder).") from None
