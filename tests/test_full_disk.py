@@ -21,7 +21,7 @@ from lcpersona.dataset.design import space_filling
 from lcpersona.dataset.report import write_outputs
 from lcpersona.dataset.runner import run_design
 from lcpersona.dataset.store import SampleStore
-from lcpersona.errors import OutputError
+from lcpersona.errors import DatasetError, OutputError
 
 
 @contextlib.contextmanager
@@ -144,3 +144,52 @@ def test_classify_with_the_cache_on_a_full_disk_warns_once(tmp_path: Path, monke
         warnings = [ln for ln in res.stderr.splitlines() if "not writable" in ln or "not cached" in ln]
         assert len(warnings) == 1 and "Traceback" not in res.stderr, res.stderr[-2000:]
         assert not [p for p in disk.rglob("*.tmp")]
+
+
+def test_a_sweep_whose_store_cannot_be_created_leaves_no_store(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A 12 KB disk cannot hold an empty SQLite store with its WAL: no 4 KB samples.sqlite is left."""
+    if os.geteuid() != 0:  # SQLite writes through its own file calls: only a real small disk fills up
+        monkeypatch.setattr(SampleStore, "_open", _raise_enospc)
+    with small_disk(tmp_path / "disk", "12k", monkeypatch) as disk:
+        with pytest.raises(DatasetError, match=r"samples.sqlite: (not a usable sample store|cannot open)"):
+            run_design(space_filling(1, seed=0), disk / "sw", workers=1, scenarios=("three_vehicle",))
+        assert [p.name for p in (disk / "sw").iterdir()] == []
+
+
+def _raise_enospc(self: SampleStore) -> None:
+    self.path.write_bytes(b"\0" * 4096)  # what SQLite had written when the disk filled up
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+def test_a_passenger_turn_on_a_read_only_cache_fails_before_any_model_loads(tmp_path: Path) -> None:
+    """It used to spend 138 s rebuilding the index before its error."""
+    import sys
+    import time
+
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    mounted = False
+    if os.geteuid() == 0:  # root writes through permissions: a read-only mount is the real thing
+        mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(cache)],
+                                 capture_output=True, check=False).returncode == 0  # fmt: skip
+    try:
+        (cache / "profiles.sqlite").write_bytes(b"")
+        if mounted:
+            subprocess.run(["mount", "-o", "remount,ro", str(cache)], check=True)
+        else:
+            cache.chmod(0o555)
+            (cache / "profiles.sqlite").chmod(0o444)
+        env = {**os.environ, "LCPERSONA_CACHE": str(cache)}
+        t0 = time.monotonic()
+        res = subprocess.run([sys.executable, "-m", "lcpersona", "classify", "--passenger", "ann", "hurry up"],
+                             capture_output=True, text=True, env=env, timeout=300, check=False)  # fmt: skip
+        took = time.monotonic() - t0
+    finally:
+        if mounted:
+            subprocess.run(["umount", "-l", str(cache)], check=False)
+        else:
+            cache.chmod(0o755)
+    assert res.returncode == 2, res.stderr[-1000:]
+    assert res.stderr.strip().startswith("Error: ") and res.stderr.count("\n") == 1, res.stderr[-1000:]
+    assert "profile" in res.stderr and "Traceback" not in res.stderr
+    assert took < 10.0  # no index, no model (about 20 s here): the import of lcpersona and one SQLite open

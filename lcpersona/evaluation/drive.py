@@ -79,6 +79,8 @@ class DriveConfig:
             from the start of the lateral motion to its end, the paper's reading) or "centre" (from
             0.1 m off the origin lane's centre to 0.1 m off the target's, lcpersona's before).
         keep_right_ttc: the decider's :attr:`~lcpersona.sim.scenario.DeciderConfig.keep_right_ttc`.
+        wall_budget: a drive still running after this much wall time stops with "the drive stalled"
+            [s] (one drive of the default route takes about 13 s on one core).
     """
 
     net: Path | None = None
@@ -91,11 +93,12 @@ class DriveConfig:
     log_dir: Path | None = None
     window: str = "motion"
     keep_right_ttc: float | None = None
+    wall_budget: float = 900.0
 
     def __post_init__(self) -> None:
         if self.window not in WINDOWS:
             raise SimulationError(f"window must be one of {', '.join(WINDOWS)}. Got {self.window!r} instead.")
-        ranges = (("start_speed", 0.0, 60.0), ("max_duration", 10.0, 36000.0))
+        ranges = (("start_speed", 0.0, 60.0), ("max_duration", 10.0, 36000.0), ("wall_budget", 1.0, 86400.0))
         if self.keep_right_ttc is not None and not 0.5 <= self.keep_right_ttc <= 120.0:
             raise SimulationError(f"keep_right_ttc must be in [0.5, 120] s. Got {self.keep_right_ttc!r} instead.")
         check_closed_ranges("DriveConfig", self, ranges, SimulationError)
@@ -191,7 +194,9 @@ def drive(
     sim_cfg = SimConfig(model=cfg.model, stop_when_done=False)
     veh = sim_cfg.vehicle_params
     sumo_log = cfg.log_dir / (log_name or f"seed{seed}.log") if cfg.log_dir is not None else None
-    with SumoTraffic(route, veh, demand=cfg.demand, seed=seed, log_path=sumo_log) as traffic:
+    with SumoTraffic(
+        route, veh, demand=cfg.demand, seed=seed, log_path=sumo_log, wall_budget=cfg.wall_budget
+    ) as traffic:
         s0 = traffic.start(speed=cfg.start_speed, min_start=START_STATION)
         scenario = Scenario(
             name=f"{route.net_path.name}:{route.edges[0]}->{route.edges[-1]}", road=route.road,

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from lcpersona import __version__
-from lcpersona.errors import SimulationError
+from lcpersona.errors import SimulationError, TrafficError
 from lcpersona.evaluation.drive import EVENT_EXTRAS, DriveConfig, drive, reference_drive
 from lcpersona.files import atomic_write_text
 from lcpersona.params import Level, Style, StyleParams, StyleTable
@@ -39,7 +39,10 @@ def run_reference(payload: tuple[int, DriveConfig]) -> dict[str, Any]:
 def run_drive(payload: Payload) -> dict[str, Any]:
     """One drive in a worker: (style, level, params, seed, config) -> events, run, path."""
     style, level, values, seed, cfg = payload
-    res = drive(StyleParams(**values), seed, cfg, log_name=f"{style}_{level}_seed{seed}.log")
+    try:
+        res = drive(StyleParams(**values), seed, cfg, log_name=f"{style}_{level}_seed{seed}.log")
+    except TrafficError as exc:  # which drive it was: a stalled one names itself
+        raise TrafficError(f"{style} {level}, seed {seed}: {exc}") from None
     keys = {"style": style, "level": level, "seed": seed}
     return {
         "events": [{**keys, **e} for e in res.events],

@@ -38,6 +38,7 @@ import os
 import re
 import sys
 import tempfile
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -363,7 +364,7 @@ class SumoTraffic:
 
     def __init__(
         self, route: Route, ego: VehicleParams, *, demand: TrafficDemand | None = None, seed: int = 1,
-        ego_lane: int = 0, log_path: str | Path | None = None,
+        ego_lane: int = 0, log_path: str | Path | None = None, wall_budget: float | None = None,
     ) -> None:  # fmt: skip
         self.route = route
         self.road = route.road
@@ -400,6 +401,9 @@ class SumoTraffic:
         self._density_samples: list[float] = []
         self._steps = 0
         self._progress: collections.deque[tuple[float, float]] = collections.deque()  # (t, s) per SUMO step
+        #: the wall time a drive may take [s] (None: no limit); counted from the first step
+        self.wall_budget = wall_budget
+        self._wall0: float | None = None
         self._t0 = math.inf  # [s] SUMO's time when the ego started
         self._through_lanes = [ln for ln, k in route.lane_index.items() if k >= 0 and not ln.startswith(":")]
         self._through_set = frozenset(self._through_lanes)
@@ -735,7 +739,16 @@ class SumoTraffic:
         self._watch_progress(ego)
 
     def _watch_progress(self, ego: EgoPose) -> None:
-        """Raise :class:`TrafficError` when the ego has stalled (see STALL_TIME)."""
+        """Raise :class:`TrafficError` when the ego has stalled (see STALL_TIME) or the drive has
+        used up its wall-time budget."""
+        now = time.monotonic()
+        if self._wall0 is None:
+            self._wall0 = now
+        elif self.wall_budget is not None and now - self._wall0 > self.wall_budget:
+            raise TrafficError(
+                f"the drive stalled: {now - self._wall0:.0f} s of wall time (the budget is {self.wall_budget:g} s) "
+                f"and at t = {ego.t:.0f} s it is {self.road.length - ego.s:.0f} m from the route's end"
+            )
         self._progress.append((ego.t, ego.s))
         t_old, s_old = self._progress[0]
         while len(self._progress) > 1 and self._progress[1][0] <= ego.t - STALL_TIME:

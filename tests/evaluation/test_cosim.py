@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import re
 import subprocess
 from pathlib import Path
 
@@ -285,3 +286,35 @@ def test_a_drive_that_stalls_stops_with_an_error(small_net: Path) -> None:
             assert t == pytest.approx(STALL_TIME, abs=0.25)
         else:
             assert t > STALL_TIME + 19.0
+
+
+def test_a_drive_over_its_wall_time_budget_stops_with_an_error(small_net: Path) -> None:
+    route = load_route(small_net)
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=EMPTY, seed=1, wall_budget=0.2) as traffic:
+        s = traffic.start(speed=30.0, min_start=300.0)
+        t = 0.0
+        with pytest.raises(TrafficError, match=r"the drive stalled: \d+ s of wall time \(the budget is 0.2 s\)"):
+            for _ in range(200_000):
+                t += 0.1
+                s += 3.0
+                traffic.step(0.1, _pose(route, t, s, 0.0, 30.0))
+        assert t < 10_000.0  # it stopped on the budget, not at the end of the loop
+
+
+def test_evaluate_refuses_a_route_slower_than_30_kmh(
+    small_net: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A network whose lanes allow 0.5 m/s used to run past 300 s per drive."""
+    from lcpersona.cli import run
+
+    slow = tmp_path / "slow.net.xml"
+    slow.write_text(re.sub(r'speed="[0-9.]+"', 'speed="0.50"', small_net.read_text()))
+    assert (
+        run(["evaluate", "--net", str(slow), "--styles", "normal", "--levels", "L2", "--out", str(tmp_path / "o")]) == 2
+    )
+    err = capsys.readouterr().err
+    assert err.strip() == (
+        f"Error: {slow}: the route's lanes allow at most 0.5 m/s (1.8 km/h); evaluate drives motorways and "
+        "needs a limit of at least 30 km/h."
+    )
+    assert not (tmp_path / "o").exists()
