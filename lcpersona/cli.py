@@ -973,9 +973,6 @@ def classify(
     texts = _read_commands(input)
     if not texts:
         raise RagError(f"{input}: the command file holds no commands.")
-    for n, t in enumerate(texts, start=1):
-        if not t.strip():
-            raise RagError(f"{input}: command {n} is empty.")
     clf = _interpreter(backend, mode, model, base_url, k, fallback, timeout)
     try:
         results = clf.classify_batch(texts)

@@ -66,7 +66,10 @@ def test_batch_with_an_empty_line_in_csv_is_rejected(env: dict[str, str], tmp_pa
     src = tmp_path / "in.csv"
     src.write_text('text\nhurry\n"  "\n')
     res = runner.invoke(app, ["classify", "--input", str(src), "--output", str(tmp_path / "o.jsonl")], env=env)
-    assert res.exit_code == 2 and res.output.strip() == f"Error: {src}: command 2 is empty."
+    # the line of the file, counted with the header (checked before any model loads)
+    assert res.exit_code == 2 and res.output.strip() == (
+        f'Error: {src} line 3: The command is empty; give a sentence such as "I\'m late for my flight".'
+    )
     assert not (tmp_path / "o.jsonl").exists()
     bad = tmp_path / "in2.csv"
     bad.write_text("words\nhurry\n")
