@@ -52,6 +52,8 @@ def small_disk(path: Path, size: str, monkeypatch: pytest.MonkeyPatch) -> Iterat
 
 
 def _complete_or_absent(folder: Path) -> None:
+    if not folder.exists():  # a failed command removes the output folder it created while still empty
+        return
     names = {p.name for p in folder.iterdir()}
     assert not [n for n in names if n.endswith(".tmp")], names
     if "trace.csv" in names:
@@ -74,6 +76,7 @@ def test_drive_on_a_full_disk(
         assert err.strip().splitlines() == [f"Error: {out / 'trace.csv'}: cannot write (no space left on device)."]
         _complete_or_absent(out)
         assert not (out / "summary.json").exists()  # the summary is written last: the run is not complete
+        assert not out.exists()  # its first file failed: the folder the drive created is gone again
 
 
 def test_classify_batch_output_on_a_full_disk(
