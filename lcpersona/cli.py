@@ -1066,7 +1066,7 @@ def eval(
     typer.echo(f"written: {path} and confusion matrices in {out}/")
 
 
-rag_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="The RAG dataset: export, index, generate.")
+rag_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="The RAG dataset: export, generate.")
 app.add_typer(rag_app, name="rag")
 
 
