@@ -110,9 +110,10 @@ class ParamRange:
 #: ``dl_max`` within a factor 10 of [0.4, 4]; the acceleration bounds between 0.25 and 15 m/s^2
 #: (the sweep's 2.5-3 m/s^2 a factor 10 softer, and 1.5 g harder). Beyond these OSQP stops
 #: converging in the speed or path QP (weights of 1e300 or 1e-300 put 400 of 401 cycles on the
-#: fallback, measured) or the value has no physical meaning on a road; such a file is refused.
+#: fallback, as the issue report measured) or the value has no physical meaning on a road; such a
+#: file is refused.
 #: ``w_ddl`` and ``w_dddl`` may not both be 0 (the path QP then runs OSQP to its iteration limit
-#: in every cycle: a 60 s drive took over 100 s and planned nothing).
+#: in every cycle: the 40 s three-vehicle drive ran past a 100 s timeout and planned nothing).
 WEIGHT_FACTOR = 100.0
 BOUND_FACTOR = 10.0
 MAX_ACCEL = 15.0

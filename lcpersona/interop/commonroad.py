@@ -315,9 +315,6 @@ def _scene(p: Path, sc: Any, pps: Any, planning_problem: int | None) -> CommonRo
         cv = np.asarray(ll.center_vertices, dtype=float)
         starts.append(max(0.0, ref.to_sl(float(cv[0, 0]), float(cv[0, 1]))[0]) if starts else 0.0)
     v0 = _centre(init.velocity)
-    if any(v is not None and not (math.isfinite(v) and MIN_SPEED_LIMIT <= v <= MAX_INITIAL_SPEED) for v in limits):
-        raise InteropError(f"{p}: a MAX_SPEED sign allows {max(v for v in limits if v is not None):g} m/s; allowed: "
-                           f"(0, {MAX_INITIAL_SPEED:.1f}] m/s (250 km/h).")  # fmt: skip
     known = [v for v in limits if v is not None]
     fill = min(known) if known else max(v0, ADVISORY_SPEED)
     filled: list[float] = []
@@ -340,10 +337,10 @@ def _scene(p: Path, sc: Any, pps: Any, planning_problem: int | None) -> CommonRo
     tracks = [_track(o, dt) for o in sc.dynamic_obstacles]
     for tr in tracks:
         bad = next((a for a in ("t", "x", "y", "yaw", "v") if not np.all(np.isfinite(getattr(tr, a)))), None)
-        if bad is None and np.any(np.abs(tr.yaw) > MAX_ORIENTATION + 2 * math.pi * len(tr.yaw)):
-            bad = "yaw"  # unwrapped: at most a turn per state beyond the largest heading
         if bad is not None:
             raise InteropError(f"{p}: obstacle {tr.name[1:]} has a {_STATE_NAMES[bad]} that is not a finite number.")
+        if np.any(np.abs(tr.yaw) > MAX_ORIENTATION + 2 * math.pi * len(tr.yaw)):  # unwrapped: a turn per state
+            raise InteropError(f"{p}: obstacle {tr.name[1:]} has a heading beyond +-{MAX_ORIENTATION:g} rad.")
         if not all(math.isfinite(d) and 0.1 <= d <= MAX_OBSTACLE_SIZE for d in (tr.length, tr.width)):
             raise InteropError(
                 f"{p}: obstacle {tr.name[1:]} is {tr.length:g} m x {tr.width:g} m; allowed: 0.1 to "
@@ -433,8 +430,6 @@ def _check_state(p: Path, what: str, *, position: tuple[float, float], velocity:
         raise InteropError(
             f"{p}: {what} has orientation {orientation!r}; allowed: a finite angle within +-{MAX_ORIENTATION:g} rad."
         )
-    if velocity is None:
-        raise InteropError(f"{p}: {what} has no velocity; lcpersona starts the ego at the recorded speed.")
     v_lo, v_hi = _range(velocity)
     if not all(math.isfinite(v) and 0.0 <= v <= MAX_INITIAL_SPEED for v in (v_lo, v_hi)):
         raise InteropError(

@@ -427,7 +427,7 @@ def _edge(net: Any, eid: str, path: Path) -> Any:
 MAX_COORDINATE = 1e7
 
 
-def _check_numbers(net: Any, pts: list[tuple[float, float]], limits: list[float]) -> None:
+def _check_numbers(net: Any, pts: list[tuple[float, float]]) -> None:
     """A network file's numbers are usable: finite node coordinates and lane shapes, every lane
     (0, 10] m wide and longer than 0, every speed limit in (0, 100] m/s."""
     for node in net.getNodes():
@@ -453,8 +453,6 @@ def _check_numbers(net: Any, pts: list[tuple[float, float]], limits: list[float]
                 raise NetworkError(f"lane '{lane.getID()}' is {length} m long; allowed: > 0 m.")
             if not (math.isfinite(v) and 0.0 < v <= 100.0):
                 raise NetworkError(f"lane '{lane.getID()}' allows {v} m/s; allowed: (0, 100] m/s.")
-    if not all(math.isfinite(v) for v in limits):
-        raise NetworkError("the route's speed limits are not finite numbers.")
 
 
 def load_route(net_path: str | Path, start: str | None = None, end: str | None = None) -> Route:
@@ -503,7 +501,7 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
                 pts.extend(with_internal.getShape())
     if len(chain) == 1 and len(pts) < 2:
         raise NetworkError(f"edge '{chain[0].getID()}' has no lane shape to drive along.")
-    _check_numbers(net, pts, limits)
+    _check_numbers(net, pts)
     width = float(np.median(widths))
     if not 2.5 <= width <= 6.0:
         raise NetworkError(f"the route's lanes are {width:.2f} m wide; lcpersona drives lanes of 2.5-6.0 m.")
