@@ -176,13 +176,14 @@ def summary(ev: Evaluation, table: pd.DataFrame | None = None) -> dict[str, Any]
 
 #: What traffic_summary reports: means over the drives, then sums.
 TRAFFIC_MEANS = ("density_at_start", "density_mean")
-TRAFFIC_SUMS = ("vehicles_dropped", "teleports", "emergency_brakings")
+TRAFFIC_SUMS = ("vehicles_dropped", "teleports", "emergency_brakings", "yielded")
 
 
 def traffic_summary(runs: pd.DataFrame) -> dict[str, Any]:
     """The traffic the drives had: the requested density, the realised one at the ego's start and
-    over the drive (means over the drives), and the dropped vehicles, teleports and emergency
-    brakings (sums); None for drives kept from before these were counted."""
+    over the drive (means over the drives), and the dropped vehicles, teleports, emergency
+    brakings and drivers asked to let the ego in (sums); None for drives kept from before these
+    were counted."""
     out: dict[str, Any] = {"density_requested": float(runs["density_requested"].iloc[0])
                            if len(runs) and "density_requested" in runs else None}  # fmt: skip
     for k in TRAFFIC_MEANS:

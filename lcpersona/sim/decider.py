@@ -10,10 +10,13 @@ from lcpersona.sim.road import Road
 from lcpersona.sim.scenario import DeciderConfig
 from lcpersona.sim.traffic import VehicleSnapshot
 
-__all__ = ["QUEUE_GAP", "Decision", "LaneChangeDecider", "is_clear"]
+__all__ = ["ASK_AFTER", "QUEUE_GAP", "Decision", "LaneChangeDecider", "is_clear"]
 
 #: A slower vehicle closer than this ahead blocks the lane whatever the closing speed [m].
 QUEUE_GAP = 25.0
+#: After this long blocked with the change refused because of a vehicle behind in the target lane,
+#: the ego signals and asks that vehicle to let it in [s] (:attr:`Decision.ask`).
+ASK_AFTER = 3.0
 
 
 def is_clear(
@@ -29,11 +32,15 @@ def is_clear(
 class Decision:
     """The lane the planner should plan in, whether a change is in progress, and whether the car's
     own lane is blocked by a slower vehicle with no admissible change (the speed plan then brakes
-    for it in good time)."""
+    for it in good time). ``ask`` names the vehicle behind in the lane the ego wants whose gap
+    refuses the change, once the ego has been waiting for ASK_AFTER with its indicator on: a traffic
+    model that lets its drivers cooperate (SUMO's, :meth:`~lcpersona.sim.sumo_bridge.SumoTraffic.yield_to`)
+    asks it to open the gap; the admission rules stay as they are."""
 
     target_lane: int
     changing: bool
     blocked: bool = False
+    ask: str = ""
 
 
 class LaneChangeDecider:
@@ -65,6 +72,7 @@ class LaneChangeDecider:
         self.changes = 0
         self.aborts = 0
         self.first_seen: dict[str, float] = {}
+        self.waiting_since: float | None = None  # blocked, the change refused by a vehicle behind
 
     def _admit(
         self, lane: int, s: float, v: float, others: list[VehicleSnapshot], t: float, elapsed: float
@@ -120,10 +128,16 @@ class LaneChangeDecider:
                 self.aborts += 1
                 self.frozen_until = t + self.config.freeze_after_abort
         blocked = self._blocked(self.lane, s, v, others)
+        ask, waiting = "", False
         if t >= self.frozen_until:
             left, right = self.lane + 1, self.lane - 1
-            if blocked and road.has_lane(left) and self._admit(left, s, v, others, t, 0.0).ok:
-                self.target = left
+            if blocked and road.has_lane(left):
+                verdict = self._admit(left, s, v, others, t, 0.0)
+                if verdict.ok:
+                    self.target = left
+                else:
+                    waiting = True
+                    ask = self._asks(verdict, s, t, others)
             if (
                 self.target is None
                 and road.has_lane(right)
@@ -133,5 +147,18 @@ class LaneChangeDecider:
                 self.target = right
             if self.target is not None:
                 self.started_at = t
+                self.waiting_since = None
                 return Decision(self.target, True)
-        return Decision(self.lane, False, blocked)
+        if not waiting:
+            self.waiting_since = None
+        return Decision(self.lane, False, blocked, ask)
+
+    def _asks(self, verdict: Admission, s: float, t: float, others: list[VehicleSnapshot]) -> str:
+        """The vehicle to ask for the gap: the one behind that refused it, once the ego has waited
+        ASK_AFTER (a refusal by a vehicle ahead is waited out: nobody can open that gap for it)."""
+        if not self.safety or not any(o.name == verdict.vehicle and o.s < s for o in others):
+            self.waiting_since = None
+            return ""
+        if self.waiting_since is None:
+            self.waiting_since = t
+        return verdict.vehicle if t - self.waiting_since >= ASK_AFTER else ""

@@ -223,6 +223,7 @@ def simulate(
         friction_limit=cfg.chassis.max_lateral_acceleration if cfg.safety else math.inf,
     )  # fmt: skip
     center_offset = veh.center_offset
+    yield_to = getattr(traffic, "yield_to", None)  # traffic whose drivers cooperate (SUMO's)
     seen: list[tuple[float, tuple[VehicleSnapshot, ...]]] = []
 
     names = ["t", "x", "y", "s", "l", "heading", "v", "a_x", "a_y", "delta", "delta_sw", "r", "beta", "l_ref",
@@ -245,6 +246,8 @@ def simulate(
             others = traffic.snapshots()
             seen.append((t, tuple(others)))
             decision = decider.update(t, s + center_offset, l, state.v, others)
+            if decision.ask and yield_to is not None:
+                yield_to(decision.ask, state.v)
             target = decision.target_lane
             lane = decider.lane if decider.lane is not None else lane
             start = _plan_start(plan, t, s, l, psi, state, veh.wheel_base)

@@ -87,6 +87,12 @@ DENSITY_EVERY = 10  # SUMO steps between two density samples (1 s)
 DENSITY_TOLERANCE = 0.15  # the realised density may fall this far below the request at the ego's start
 FILL_MARGIN = 8.0  # [m] no fill vehicle this close to an edge's end (SUMO's lane lengths differ a little)
 DL_SMOOTHING = 0.5  # weight of the newest difference in the lateral-speed estimate
+#: Cooperation (SumoTraffic.yield_to): a driver asked to let the ego in slows at this rate [m/s^2]
+#: (gentle: a third of R157's 3 m/s^2), in ramps of YIELD_RAMP [s] renewed while the ego asks, to no
+#: less than the ego's speed minus YIELD_UNDERCUT [m/s] (so that the gap opens).
+YIELD_DECEL = 1.0
+YIELD_RAMP = 1.0
+YIELD_UNDERCUT = 2.0
 
 
 def load_libsumo() -> ModuleType:
@@ -262,8 +268,9 @@ def _routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehiclePara
 class TrafficCounts:
     """What the traffic of one drive was: densities in vehicles per km and lane on the route's
     through lanes (requested; when the ego started; the mean over the drive, sampled every second),
-    vehicles SUMO loaded but could not insert in time (dropped), teleports, and the emergency
-    brakings of background vehicles SUMO warned of after the ego started."""
+    vehicles SUMO loaded but could not insert in time (dropped), teleports, the emergency
+    brakings of background vehicles SUMO warned of after the ego started, and how many drivers the
+    ego asked to let it in (``yielded``, :meth:`SumoTraffic.yield_to`)."""
 
     density_requested: float = 0.0
     density_at_start: float = 0.0
@@ -271,6 +278,7 @@ class TrafficCounts:
     vehicles_dropped: int = 0
     teleports: int = 0
     emergency_brakings: int = 0
+    yielded: int = 0
 
     def as_dict(self) -> dict[str, float | int]:
         return {k: (round(v, 3) if isinstance(v, float) else v) for k, v in dataclasses.asdict(self).items()}
@@ -407,6 +415,7 @@ class SumoTraffic:
         self._t0 = math.inf  # [s] SUMO's time when the ego started
         self._through_lanes = [ln for ln, k in route.lane_index.items() if k >= 0 and not ln.startswith(":")]
         self._through_set = frozenset(self._through_lanes)
+        self._yielded: set[str] = set()
 
     # ------------------------------------------------------------------ life cycle
     def start(self, *, speed: float, min_start: float = 50.0, clearance: float = 40.0) -> float:
@@ -695,6 +704,26 @@ class SumoTraffic:
 
     def snapshots(self) -> list[VehicleSnapshot]:
         return self._snaps
+
+    def yield_to(self, name: str, ego_v: float) -> None:
+        """Ask the SUMO driver ``name`` (behind the ego in the lane it wants) to let the ego in, as
+        SUMO's lane-change model has a blocked car's follower adapt its speed (LC2013's cooperative
+        speed adjustment, which an ego moved by TraCI does not get): it slows by YIELD_DECEL for
+        YIELD_RAMP, no lower than the ego's speed minus YIELD_UNDERCUT, and drives on by its own
+        model once the ego stops asking. Whether the gap is then enough is the admission's decision."""
+        tc = self._tc
+        if tc is None or name in (EGO_ID, SHADOW_ID) or name not in self._accel:
+            return
+        try:
+            v = float(tc.vehicle.getSpeed(name))
+            floor = max(ego_v - YIELD_UNDERCUT, 0.0)
+            if v > floor:
+                tc.vehicle.slowDown(name, max(v - YIELD_DECEL * YIELD_RAMP, floor), YIELD_RAMP)
+        except Exception as exc:
+            raise TrafficError(f"SUMO failed to slow {name!r} for the ego: {_first_line(exc)}") from None
+        if name not in self._yielded:
+            self._yielded.add(name)
+            self.counts.yielded += 1
 
     def poses(self) -> list[tuple[float, float, float]]:
         return []  # a changing population: nothing goes into the trace (see :attr:`log`)

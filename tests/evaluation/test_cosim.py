@@ -14,7 +14,16 @@ import numpy as np
 import pytest
 
 from lcpersona.errors import TrafficError
-from lcpersona.sim.sumo_bridge import EGO_ID, SHADOW_ID, STALL_TIME, SumoTraffic, TrafficDemand, load_libsumo
+from lcpersona.sim.sumo_bridge import (
+    EGO_ID,
+    SHADOW_ID,
+    STALL_TIME,
+    YIELD_DECEL,
+    YIELD_UNDERCUT,
+    SumoTraffic,
+    TrafficDemand,
+    load_libsumo,
+)
 from lcpersona.sim.sumo_net import Route, load_route, netconvert_binary
 from lcpersona.sim.traffic import EgoPose
 from lcpersona.vehicle import DEFAULT_VEHICLE
@@ -318,3 +327,37 @@ def test_evaluate_refuses_a_route_slower_than_30_kmh(
         "needs a limit of at least 30 km/h."
     )
     assert not (tmp_path / "o").exists()
+
+
+def test_a_sumo_driver_asked_to_let_the_ego_in_slows_gently(small_net: Path) -> None:
+    """The ego (24 m/s) asks a car 40 m behind in the left lane (30 m/s) to let it in, every cycle
+    for 10 s: the car slows at YIELD_DECEL, down to the ego's speed less YIELD_UNDERCUT."""
+    route = load_route(small_net)
+    ref = route.road.reference
+    tc = load_libsumo()
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=TrafficDemand(density=0.0, warmup=0.0), seed=1) as traffic:
+        s0 = traffic.start(speed=24.0, min_start=300.0)
+        x, y = ref.to_xy(s0 - 40.0, route.road.lane_center(1))
+        tc.vehicle.add("car", "r0", typeID="car", depart="now", departSpeed="30")
+        tc.vehicle.moveToXY("car", "", -1, x, y, tc.vehicle.getAngle("ego"), keepRoute=2)
+        tc.vehicle.setSpeed("car", 30.0)
+        t, s = 0.0, s0
+        for k in range(10):  # settle at 30 m/s
+            if k == 5:
+                tc.vehicle.setSpeed("car", -1)
+            t, s = t + 0.1, s + 2.4
+            traffic.step(0.1, EgoPose(t, *ref.to_xy(s, 0.0), ref.heading(s), 24.0, 0.0, s, 0.0))
+        v0, speeds = tc.vehicle.getSpeed("car"), []
+        for _ in range(100):  # 10 s of asking, every planning cycle
+            traffic.yield_to("car", 24.0)
+            t, s = t + 0.1, s + 2.4
+            traffic.step(0.1, EgoPose(t, *ref.to_xy(s, 0.0), ref.heading(s), 24.0, 0.0, s, 0.0))
+            speeds.append(tc.vehicle.getSpeed("car"))
+        traffic.yield_to("ego", 24.0)  # itself, and names SUMO does not know: nothing happens
+        traffic.yield_to("nobody", 24.0)
+    # about YIELD_DECEL (SUMO's slowDown ramps; the first step starts from the settled speed)
+    assert v0 - speeds[19] == pytest.approx(2.0 * YIELD_DECEL, abs=0.25)
+    assert min(b - a for a, b in zip(speeds[1:], speeds[:-1], strict=True)) >= -1e-6  # it only slows
+    assert max(a - b for a, b in zip(speeds[1:], speeds[:-1], strict=True)) <= 0.1 * YIELD_DECEL + 0.02
+    assert min(speeds) == pytest.approx(24.0 - YIELD_UNDERCUT, abs=0.15)  # and no lower than that
+    assert traffic.counts.yielded == 1

@@ -20,10 +20,11 @@ pytestmark = pytest.mark.slow
 
 
 def test_a_short_route_end_to_end(small_net: Path) -> None:
-    # density 6: at 12 this seed's traffic holds the ego behind a 79 km/h car for the whole 2 km,
-    # every gap in the faster left lane refused by R157's follower model (docs/evaluation.md)
-    res = drive(PAPER_TABLE[("normal", "L2")], 1, DriveConfig(net=small_net, demand=TrafficDemand(density=6.0)))
+    # at density 12 this seed's traffic holds the ego behind a 79 km/h car, every gap in the faster
+    # left lane refused by R157's follower model, until the car behind is asked to let it in
+    res = drive(PAPER_TABLE[("normal", "L2")], 1, DriveConfig(net=small_net))
     run = res.run
+    assert run["yielded"] >= 1
     assert run["reached_end"]
     assert run["collisions"] == 0 and run["sumo_collisions"] == 0
     # a fallback cycle or a few where a merge queue brakes in front of a change (at most 1 %)
