@@ -3,7 +3,8 @@
 1. one drive of the default motorway route (8.4 km, density 12, kinematic ego) on one core, for
    three presets (aggressive L1, normal L2, conservative L3): wall seconds and the ratios to the
    15 s budget (``drive_vs_target`` <= 1 meets it) and to the 8 s goal of the any-motorway issue
-   (``drive_vs_goal``);
+   (``drive_vs_goal``); each drive also without Apollo's path reuse, side by side
+   (``reuse_speedup``: without / with, the same drive);
 2. ``evaluate --seeds 3`` for all 9 presets on 2 worker processes: wall seconds, the ratio to the
    10 min target (``evaluate27_vs_target``), and the speed-up over the same drives' summed
    one-process wall times (``parallel_speedup``, 2 = ideal on 2 cores).
@@ -18,7 +19,7 @@ import json
 import statistics
 import time
 
-from lcpersona.evaluation.drive import drive
+from lcpersona.evaluation.drive import DriveConfig, drive
 from lcpersona.evaluation.runner import evaluate_table
 from lcpersona.params import PAPER_TABLE, Level, Style
 
@@ -29,14 +30,18 @@ FULL_TARGET_S = 600.0
 
 def run(skip_full: bool) -> dict[str, object]:
     out: dict[str, object] = {}
-    walls = {}
+    walls, without = {}, {}
     for key in (("aggressive", "L1"), ("normal", "L2"), ("conservative", "L3")):
-        t0 = time.perf_counter()
-        res = drive(PAPER_TABLE[key], 1)
-        walls[f"{key[0]}_{key[1]}"] = round(time.perf_counter() - t0, 2)
-        assert res.run["reached_end"]
+        name = f"{key[0]}_{key[1]}"
+        for reuse, into in ((False, without), (True, walls)):
+            t0 = time.perf_counter()
+            res = drive(PAPER_TABLE[key], 1, DriveConfig(reuse_path=reuse))
+            into[name] = round(time.perf_counter() - t0, 2)
+            assert res.run["reached_end"]
     worst = max(walls.values())
     out["drive_s"] = walls
+    out["drive_s_without_reuse"] = without
+    out["reuse_speedup"] = {k: round(without[k] / walls[k], 2) for k in walls}
     out["drive_s_max"] = worst
     out["drive_vs_target"] = round(worst / DRIVE_TARGET_S, 3)
     out["drive_vs_goal"] = round(worst / DRIVE_GOAL_S, 3)

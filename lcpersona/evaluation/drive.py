@@ -81,6 +81,7 @@ class DriveConfig:
         keep_right_ttc: the decider's :attr:`~lcpersona.sim.scenario.DeciderConfig.keep_right_ttc`.
         wall_budget: a drive still running after this much wall time stops with "the drive stalled"
             [s] (one drive of the default route takes about 13 s on one core).
+        reuse_path: Apollo's path reuse in lane follow (:attr:`~lcpersona.sim.simulation.SimConfig.reuse_path`).
     """
 
     net: Path | None = None
@@ -94,6 +95,7 @@ class DriveConfig:
     window: str = "motion"
     keep_right_ttc: float | None = None
     wall_budget: float = 900.0
+    reuse_path: bool = True
 
     def __post_init__(self) -> None:
         if self.window not in WINDOWS:
@@ -191,7 +193,7 @@ def drive(
     ``config.log_dir``, SUMO's log goes to ``log_name`` (default ``seed<seed>.log``) there."""
     cfg = config or DriveConfig()
     route = route or cfg.route()
-    sim_cfg = SimConfig(model=cfg.model, stop_when_done=False)
+    sim_cfg = SimConfig(model=cfg.model, stop_when_done=False, reuse_path=cfg.reuse_path)
     veh = sim_cfg.vehicle_params
     sumo_log = cfg.log_dir / (log_name or f"seed{seed}.log") if cfg.log_dir is not None else None
     with SumoTraffic(
@@ -271,6 +273,7 @@ def drive(
         "max_abs_ay": float(np.max(np.abs(tr["a_y"].to_numpy()))),
         "plan_failures": result.plan_failures,
         "plan_cycles": result.plan_cycles,
+        "paths_reused": result.paths_reused,
         "aborts": result.aborts,
         "max_vehicles_seen": traffic.max_vehicles,
         **traffic.counts.as_dict(),

@@ -10,10 +10,13 @@ from lcpersona.sim.road import Road
 from lcpersona.sim.scenario import DeciderConfig
 from lcpersona.sim.traffic import VehicleSnapshot
 
-__all__ = ["ASK_AFTER", "QUEUE_GAP", "Decision", "LaneChangeDecider", "is_clear"]
+__all__ = ["ASK_AFTER", "FOLLOW_TIME_GAP", "QUEUE_GAP", "Decision", "LaneChangeDecider", "is_clear"]
 
-#: A slower vehicle closer than this ahead blocks the lane whatever the closing speed [m].
+#: A slower vehicle closer than this ahead blocks the lane whatever the closing speed [m] ...
 QUEUE_GAP = 25.0
+#: ... and so does one the ego follows within this time gap [s] (matched to its speed, the time to
+#: reach it is endless; the ego is still held below its cruise speed)
+FOLLOW_TIME_GAP = 2.0
 #: After this long blocked with the change refused because of a vehicle behind in the target lane,
 #: the ego signals and asks that vehicle to let it in [s] (:attr:`Decision.ask`).
 ASK_AFTER = 3.0
@@ -85,15 +88,15 @@ class LaneChangeDecider:
 
     def _blocked(self, lane: int, s: float, v: float, others: list[VehicleSnapshot], ttc: float | None = None) -> bool:
         """A slower vehicle ahead in ``lane`` that the car reaches within ``ttc`` (default
-        ``trigger_ttc``), or that it already queues behind (within QUEUE_GAP, e.g. stopped behind a
-        broken-down car)."""
+        ``trigger_ttc``), that it already queues behind (within QUEUE_GAP, e.g. stopped behind a
+        broken-down car) or that it follows (within FOLLOW_TIME_GAP at the ego's speed)."""
         horizon = self.config.trigger_ttc if ttc is None else ttc
         lo, hi = self.road.lane_bounds(lane)
         for o in others:
             if lo <= o.l < hi and o.s > s and o.v < self.cruise - 0.5:
                 gap = o.s - s - (o.length + self.ego_length) / 2
                 closing = max(v - o.v, 1e-3)
-                if gap / closing < horizon or gap < QUEUE_GAP:
+                if gap / closing < horizon or gap < max(QUEUE_GAP, FOLLOW_TIME_GAP * v):
                     return True
         return False
 

@@ -74,6 +74,13 @@ EDGE_TOLERANCE = 0.05
 PATH_RAMP = 20.0
 #: The path weights an emergency swerve may use when the style's path cannot clear a blocking vehicle
 #: (the sweep ranges' most dynamic end; docs/safety.md): safety overrides comfort.
+#: Path reuse (Apollo's PathReuseDecider, lane follow only): the last solved path is driven on while
+#: the car keeps its lane within REUSE_DEVIATION [m] (and REUSE_SLOPE in l') of it, the path stays
+#: inside this cycle's corridor and friction bound, and at most REUSE_CYCLES cycles have passed since
+#: it was solved (beyond its end it is held straight).
+REUSE_DEVIATION = 0.05
+REUSE_SLOPE = 0.01
+REUSE_CYCLES = 10
 EVASIVE_WEIGHTS = {"w_l": 4.0, "w_dl": 5.0, "w_ddl": 100.0, "w_dddl": 3000.0}
 
 
@@ -160,6 +167,7 @@ class Planner:
         max_lateral_acceleration: float = MAX_LATERAL_ACCELERATION,
         friction_limit: float = math.inf,
         safety: bool = True,
+        reuse_path: bool = False,
     ) -> None:
         self.road = road
         self.vehicle = vehicle
@@ -173,6 +181,12 @@ class Planner:
         #: vehicles approaching from behind, the evasive override and a jerk-limited fallback (False:
         #: the planner as before the envelope, kept for side-by-side measurements)
         self.safety = safety
+        #: Apollo's path reuse in lane follow (see REUSE_CYCLES): fewer path QPs, the same paths
+        #: while nothing around the car changes them
+        self.reuse_path = reuse_path
+        self.reused = 0  # cycles that drove on the last solved path
+        self._since_solve = 0  # cycles since the last path solve
+        self._reusable = False  # the last path was solved in lane follow
         self.path_length = path_horizon(cruise_speed)
         self.speed_opt = SpeedOptimizer()
         self.path_opt = PathOptimizer()
@@ -270,7 +284,7 @@ class Planner:
         self, start: PlanStart, lane: int, params: StyleParams, others: list[VehicleSnapshot], period: float
     ) -> tuple[PathPlan, int] | None:
         """The first path that solves: carved corridor in ``lane``, uncarved, then the current lane."""
-        shift = round(max(start.v, 0.0) * period / PATH_DS)
+        shift = round(max(start.v, 0.0) * period * (self._since_solve + 1) / PATH_DS)
         weight_speed = max(round(start.v / SPEED_GRID) * SPEED_GRID, MIN_WEIGHT_SPEED)
         current = self.road.lane_of(start.l)
         attempts = [(lane, True), (lane, False)] + ([(current, False)] if current != lane else [])
@@ -598,8 +612,13 @@ class Planner:
         fallback = ""
         if start.v < 0.0:  # numerical dust of a stop: the speed QP's v0 bound is v >= 0
             start = PlanStart(s=start.s, v=0.0, a=max(start.a, 0.0), l=start.l, dl=start.dl, ddl=start.ddl)
-        found = self._path(start, lane, params, others, period)
-        if found is None:
+        reused = self._reuse(start, lane, params, others) if self.reuse_path else None
+        found = None if reused is not None else self._path(start, lane, params, others, period)
+        if reused is not None:
+            path_s, path_l, path_dl, path_ddl = reused
+            self.reused += 1
+            self._since_solve += 1
+        elif found is None:
             fallback = "path"
             last = self._last_path
             if last is not None and last[0][0] <= start.s and last[0][-1] > start.s + 20.0:
@@ -616,6 +635,11 @@ class Planner:
         else:
             path, ln = found
             path_s, path_l, path_dl, path_ddl = self._absolute(start, path, ln)
+        if found is not None:
+            self._since_solve = 0
+            self._reusable = found[1] == lane == self.road.lane_of(start.l)
+        elif reused is None:
+            self._reusable = False
         speed, s_upper = self._speed_plan(start, lane, params, others, blocked, path_s, path_l, path_dl, path_ddl)
         override = ""
         if not speed.ok and self.safety and self.road.lane_of(start.l) != lane:
@@ -626,6 +650,7 @@ class Planner:
                 e_path = self._absolute(start, found_e[0], found_e[1])
                 e_speed, e_upper = self._speed_plan(start, lane, params, others, blocked, *e_path)
                 if e_speed.ok:
+                    self._reusable = False
                     path_s, path_l, path_dl, path_ddl = e_path
                     speed, s_upper = e_speed, e_upper
                     override = "evasive path"
@@ -644,6 +669,38 @@ class Planner:
             t0=t, t=self._speed_t, s=st, v=sv, a=sa, path_s=path_s, path_l=path_l, path_dl=path_dl,
             path_ddl=path_ddl, message=message,
         )  # fmt: skip
+
+    def _reuse(
+        self, start: PlanStart, lane: int, params: StyleParams, others: list[VehicleSnapshot]
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None:
+        """The last solved path from the car's station on, if it may be driven on this cycle
+        (REUSE_CYCLES; Apollo's path reuse in lane follow), else None: the path QP is solved."""
+        last = self._last_path
+        if last is None or not self._reusable or self._since_solve >= REUSE_CYCLES or self._last_lane != lane:
+            return None
+        if self.road.lane_of(start.l) != lane:
+            return None
+        ps, pl, pdl, pddl = last
+        n = round(self.path_length / PATH_DS) + 1
+        if not ps[0] <= start.s < ps[-1] - 0.5 * self.path_length:
+            return None
+        s_new = start.s + np.arange(n) * PATH_DS
+        k = min(int((start.s - ps[0]) / PATH_DS), len(ps) - 2)
+        if abs(start.l - pl[k]) > REUSE_DEVIATION or abs(start.dl - pdl[k]) > REUSE_SLOPE:
+            return None
+        l_new = np.interp(s_new, ps, pl)  # held at its end beyond it
+        inside = s_new <= ps[-1]
+        dl_new = np.where(inside, np.interp(s_new, ps, pdl), 0.0)
+        ddl_new = np.where(inside, np.interp(s_new, ps, pddl), 0.0)
+        center = self.road.lane_center(lane)
+        lo, hi = self._corridor(lane, start, params, others, carve=True)
+        rel = l_new - center
+        if np.any(rel[1:] < lo[1:] - 1e-9) or np.any(rel[1:] > hi[1:] + 1e-9):
+            return None  # something moved into the corridor: plan anew
+        bound = self._ddl_bound(start) if self.safety else None
+        if bound is not None and float(np.max(np.abs(ddl_new[1:]))) > bound:
+            return None
+        return np.asarray(s_new, dtype=np.float64), l_new, dl_new, ddl_new
 
     def _absolute(
         self, start: PlanStart, path: PathPlan, lane: int

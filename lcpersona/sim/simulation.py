@@ -87,6 +87,9 @@ class SimConfig:
             horizon (the horizon clipped, the road's end as the route's end) and end the run when the
             front bumper reaches it; False ends the run once the horizon reaches the end (a road
             longer than the run needs, as the scenario files have).
+        reuse_path: Apollo's path reuse in lane follow (:data:`~lcpersona.sim.planner.REUSE_CYCLES`):
+            the last solved path is driven on while the car keeps its lane on it and nothing enters
+            its corridor (``evaluate`` uses it; docs/evaluation.md measures what it changes).
     """
 
     control_dt: float = 0.01
@@ -101,6 +104,7 @@ class SimConfig:
     done_hold: float = 1.0  # [s]
     safety: bool = True
     drive_to_road_end: bool = False
+    reuse_path: bool = False
 
     @property
     def vehicle_params(self) -> VehicleParams:
@@ -135,7 +139,8 @@ class SimResult:
             l_ref [m], v_ref [m/s] (the plan at that instant), lane, target_lane, and X_<name>,
             Y_<name> [m] and H_<name> [rad] of every other vehicle (their centres and headings).
         plan_failures: planning cycles whose QPs failed.
-        plan_cycles: planning cycles run.
+        plan_cycles: planning cycles run; paths_reused: cycles that drove on the last solved path
+            (``SimConfig.reuse_path``).
         qp_time: time spent inside OSQP [s]; wall_time: the whole run [s].
         snapshots: what the planner saw each planning cycle: (t, the other vehicles) (the safety
             monitor's view of the traffic: gaps, approaching vehicles, followers' braking).
@@ -160,6 +165,7 @@ class SimResult:
     collisions: tuple[tuple[float, str], ...] = ()
     overrides: int = 0
     ended_by: str = "duration"
+    paths_reused: int = 0
 
     @property
     def friction_limit(self) -> float:
@@ -219,7 +225,7 @@ def simulate(
     )
     planner = Planner(
         road, veh, cruise_speed=scenario.ego.cruise, speed_limit=scenario.speed_limit,
-        weight_scaling=cfg.weight_scaling, safety=cfg.safety,
+        weight_scaling=cfg.weight_scaling, safety=cfg.safety, reuse_path=cfg.reuse_path,
         friction_limit=cfg.chassis.max_lateral_acceleration if cfg.safety else math.inf,
     )  # fmt: skip
     center_offset = veh.center_offset
@@ -314,6 +320,7 @@ def simulate(
         collisions=tuple(getattr(traffic, "collisions", ())),
         overrides=planner.overrides,
         ended_by=ended_by,
+        paths_reused=planner.reused,
     )
 
 
