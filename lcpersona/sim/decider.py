@@ -96,7 +96,9 @@ class LaneChangeDecider:
             if lo <= o.l < hi and o.s > s and o.v < self.cruise - 0.5:
                 gap = o.s - s - (o.length + self.ego_length) / 2
                 closing = max(v - o.v, 1e-3)
-                if gap / closing < horizon or gap < max(QUEUE_GAP, FOLLOW_TIME_GAP * v):
+                # (the follow gap not in the decider as before the envelope, which derived the table)
+                follow = FOLLOW_TIME_GAP * v if self.safety else 0.0
+                if gap / closing < horizon or gap < max(QUEUE_GAP, follow):
                     return True
         return False
 
