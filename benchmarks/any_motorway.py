@@ -25,6 +25,7 @@ from lcpersona.evaluation.drive import DriveConfig
 from lcpersona.evaluation.report import summary
 from lcpersona.evaluation.runner import evaluate_table
 from lcpersona.params import PAPER_TABLE
+from lcpersona.runners import Progress
 from lcpersona.sim.sumo_bridge import TrafficDemand
 from lcpersona.sim.sumo_net import netconvert_binary, shipped_networks
 from tests.evaluation.random_motorway import random_motorway
@@ -32,7 +33,8 @@ from tests.evaluation.random_motorway import random_motorway
 
 def measure(name: str, cfg: DriveConfig, seeds: list[int], workers: int) -> dict[str, Any]:
     t0 = time.perf_counter()
-    ev = evaluate_table(PAPER_TABLE, seeds=seeds, config=cfg, workers=workers, reference=True)
+    with Progress(f"{name} at {cfg.demand.density:g} veh/km/lane", "drive") as progress:
+        ev = evaluate_table(PAPER_TABLE, seeds=seeds, config=cfg, workers=workers, reference=True, progress=progress)
     res = summary(ev)
     runs = ev.runs
     tr = res["traffic"]

@@ -22,6 +22,7 @@ import time
 from lcpersona.evaluation.drive import DriveConfig, drive
 from lcpersona.evaluation.runner import evaluate_table
 from lcpersona.params import PAPER_TABLE, Level, Style
+from lcpersona.runners import Progress
 
 DRIVE_TARGET_S = 15.0
 DRIVE_GOAL_S = 8.0
@@ -31,13 +32,19 @@ FULL_TARGET_S = 600.0
 def run(skip_full: bool) -> dict[str, object]:
     out: dict[str, object] = {}
     walls, without = {}, {}
-    for key in (("aggressive", "L1"), ("normal", "L2"), ("conservative", "L3")):
-        name = f"{key[0]}_{key[1]}"
-        for reuse, into in ((False, without), (True, walls)):
-            t0 = time.perf_counter()
-            res = drive(PAPER_TABLE[key], 1, DriveConfig(reuse_path=reuse))
-            into[name] = round(time.perf_counter() - t0, 2)
-            assert res.run["reached_end"]
+    keys = (("aggressive", "L1"), ("normal", "L2"), ("conservative", "L3"))
+    with Progress("one drive per preset, without and with path reuse", "drive", 2 * len(keys)) as progress:
+        progress(0, 2 * len(keys))
+        n = 0
+        for key in keys:
+            name = f"{key[0]}_{key[1]}"
+            for reuse, into in ((False, without), (True, walls)):
+                t0 = time.perf_counter()
+                res = drive(PAPER_TABLE[key], 1, DriveConfig(reuse_path=reuse))
+                into[name] = round(time.perf_counter() - t0, 2)
+                assert res.run["reached_end"]
+                n += 1
+                progress(n, 2 * len(keys))
     worst = max(walls.values())
     out["drive_s"] = walls
     out["drive_s_without_reuse"] = without
@@ -47,7 +54,10 @@ def run(skip_full: bool) -> dict[str, object]:
     out["drive_vs_goal"] = round(worst / DRIVE_GOAL_S, 3)
     if not skip_full:
         t0 = time.perf_counter()
-        ev = evaluate_table(PAPER_TABLE, styles=tuple(Style), levels=tuple(Level), seeds=(1, 2, 3), workers=2)
+        with Progress("evaluate --seeds 3", "drive") as progress:
+            ev = evaluate_table(
+                PAPER_TABLE, styles=tuple(Style), levels=tuple(Level), seeds=(1, 2, 3), workers=2, progress=progress
+            )
         wall = time.perf_counter() - t0
         out["evaluate27_s"] = round(wall, 1)
         out["evaluate27_vs_target"] = round(wall / FULL_TARGET_S, 3)

@@ -12,14 +12,16 @@ import tempfile
 
 from lcpersona.dataset.design import space_filling
 from lcpersona.dataset.runner import run_design
+from lcpersona.runners import Progress
 
 
 def run(n: int) -> dict[str, float]:
     design = space_filling(n, seed=11)
     rates = {}
     for workers in (1, 2):
-        with tempfile.TemporaryDirectory() as out:
-            stats = run_design(design, out, workers=workers, scenarios=("three_vehicle",))  # one run per sample
+        with tempfile.TemporaryDirectory() as out, Progress(f"sweep ({workers} worker(s))", "sample") as progress:
+            # one run per sample
+            stats = run_design(design, out, workers=workers, scenarios=("three_vehicle",), progress=progress)
         rates[workers] = n / stats.wall_s
     speedup = rates[2] / rates[1]
     return {

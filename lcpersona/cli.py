@@ -452,6 +452,7 @@ def sweep(
     from lcpersona.dataset.runner import run_design
     from lcpersona.dataset.store import SampleStore
     from lcpersona.errors import DatasetError
+    from lcpersona.runners import Progress
 
     grid = ParameterGrid(values)
     kinds = {"space-filling", "factorial", "one-at-a-time", "file"}
@@ -482,7 +483,7 @@ def sweep(
                 f"Unknown scenario(s) {', '.join(unknown) or '(none)'}; allowed: suite, paper, or "
                 f"{', '.join(shipped_scenarios())}."
             )
-    bar, progress = _progress_bar("sweep", "sample", len(d))
+    progress = Progress("sweep", "sample", len(d))
     try:
         stats = run_design(
             d, out, workers=workers, executor="dask" if (scheduler or dask_local) else "local",
@@ -490,11 +491,11 @@ def sweep(
             scenarios=names,
         )  # fmt: skip
     except KeyboardInterrupt:
-        bar.close()
+        progress.close()
         typer.echo(f"Interrupted: finished samples are stored in {out}/samples.sqlite; re-run with --resume.", err=True)
         raise typer.Exit(code=130) from None
     finally:
-        bar.close()
+        progress.close()
     with SampleStore(Path(out) / "samples.sqlite") as store:
         frame = store.frame()
     try:
@@ -545,6 +546,7 @@ def sensitivity(
     from lcpersona.errors import DatasetError
     from lcpersona.files import prepare_output_dir
     from lcpersona.params import PAPER_TABLE, Level, Style, StyleTable
+    from lcpersona.runners import Progress
     from lcpersona.sim.simulation import VehicleModel
     from lcpersona.sim.suite import SUITE
 
@@ -557,14 +559,14 @@ def sensitivity(
     model = VehicleModel.parse(vehicle).value
     if out:
         prepare_output_dir(out, what="sensitivity output folder")
-    bar, progress = _progress_bar("sensitivity", "run", 1)
+    progress = Progress("sensitivity", "run")
     try:
         result = run_sensitivity(
             params, suite=names, values=values, vehicle=model, workers=workers or os.cpu_count() or 1,
             executor="dask" if scheduler else "local", scheduler=scheduler, progress=progress,
         )  # fmt: skip
     finally:
-        bar.close()
+        progress.close()
     if out:
         write_outputs(result, out)
     if as_json:
@@ -581,30 +583,6 @@ def sensitivity(
         )
     for name, reason in result.excluded.items():
         typer.echo(f"  excluded {name}: {reason}")
-
-
-def _progress_bar(desc: str, unit: str, total: int) -> tuple[Any, Any]:
-    """A tqdm bar on stderr and a (done, total) callback; when stderr is not a terminal (a log, CI) the
-    bar is hidden and a progress line is printed instead at every tenth of the work (and at the end)."""
-    import sys
-    import time
-
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, unit=unit, desc=desc, file=sys.stderr, disable=None)
-    lines = bar.disable
-    state = {"next": 0.0, "t0": time.monotonic()}
-
-    def progress(done: int, total: int) -> None:
-        bar.total = total
-        bar.n = done
-        bar.refresh()
-        if lines and total and done > 0 and (done >= state["next"] or done == total):  # not before the first
-            elapsed = time.monotonic() - state["t0"]
-            print(f"{desc}: {done}/{total} {unit}s ({elapsed:.0f} s)", file=sys.stderr, flush=True)
-            state["next"] = done + max(total / 10.0, 1.0)
-
-    return bar, progress
 
 
 def _names(value: str | None, parse: Any, everything: tuple[Any, ...]) -> tuple[Any, ...]:
@@ -660,6 +638,7 @@ def evaluate(
     from lcpersona.evaluation.runner import evaluate_table
     from lcpersona.files import prepare_output_dir
     from lcpersona.params import Level, Style, StyleTable
+    from lcpersona.runners import Progress
     from lcpersona.sim.simulation import VehicleModel
     from lcpersona.sim.sumo_bridge import TrafficDemand
     from lcpersona.sim.sumo_net import resolve_network
@@ -675,7 +654,7 @@ def evaluate(
     if out:
         prepare_output_dir(out, what="evaluation output folder")
     n = len(picked_styles) * len(picked_levels) * seeds
-    bar, progress = _progress_bar("evaluate", "drive", n)
+    progress = Progress("evaluate", "drive", n)
     try:
         ev = evaluate_table(
             st, styles=picked_styles, levels=picked_levels, seeds=range(seed, seed + seeds), config=cfg,
@@ -683,7 +662,7 @@ def evaluate(
             progress=progress, cache_dir=Path(out) / "drives" if out else None, reference=reference,
         )  # fmt: skip
     except KeyboardInterrupt:
-        bar.close()
+        progress.close()
         kept = (
             f"finished drives are kept in {out}/drives; re-run the same command to finish"
             if out
@@ -692,7 +671,7 @@ def evaluate(
         typer.echo(f"Interrupted: {kept}.", err=True)
         raise typer.Exit(code=130) from None
     finally:
-        bar.close()
+        progress.close()
     result = write_outputs(ev, out) if out else summary(ev)
     if as_json:
         typer.echo(json.dumps(result))
@@ -741,6 +720,7 @@ def stress(
 
     from lcpersona.files import prepare_output_dir
     from lcpersona.params import Level, Style, StyleTable
+    from lcpersona.runners import Progress
     from lcpersona.safety.stress import VIOLATIONS
     from lcpersona.safety.stress import stress as run_stress
 
@@ -750,19 +730,19 @@ def stress(
     ]
     if out:
         prepare_output_dir(out, what="stress output folder")
-    bar, progress = _progress_bar("stress", "run", n * len(presets))
+    progress = Progress("stress", "run", n * len(presets))
     try:
         res = run_stress(
             n, seed, st, presets=presets, workers=workers or os.cpu_count() or 1,
             executor="dask" if scheduler else "local", scheduler=scheduler, out=out, progress=progress,
         )  # fmt: skip
     except KeyboardInterrupt:
-        bar.close()
+        progress.close()
         kept = f"finished runs are kept in {out}/runs; re-run the same command to finish" if out else "no --out"
         typer.echo(f"Interrupted: {kept}.", err=True)
         raise typer.Exit(code=130) from None
     finally:
-        bar.close()
+        progress.close()
     result = res.as_dict()
     if as_json:
         typer.echo(json.dumps(result))

@@ -16,6 +16,9 @@ What a task runner here guarantees:
   says so (every Dask worker dead, a scheduler with no workers, a hung task).
 - **One-line errors.** An unreachable, malformed or vanished Dask scheduler is a
   :class:`DatasetError`, never a traceback.
+
+:class:`Progress` is the ``(done, total)`` callback every batch command and benchmark shows its
+progress with: a bar on a terminal, plain lines in a log.
 """
 
 from __future__ import annotations
@@ -30,11 +33,11 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, TextIO, TypeVar
 
 from lcpersona.errors import DatasetError, SolverInterruptedError
 
-__all__ = ["TRANSIENT_ERRORS", "RunOutcome", "TaskRunner", "worker_init"]
+__all__ = ["TRANSIENT_ERRORS", "Progress", "RunOutcome", "TaskRunner", "worker_init"]
 
 P = TypeVar("P")
 R = TypeVar("R")
@@ -277,6 +280,128 @@ class TaskRunner(Generic[P, R]):
             if cluster is not None:
                 with contextlib.suppress(Exception):
                     cluster.close(timeout=5)
+
+
+class Progress:
+    """A batch's progress on stderr, as the ``(done, total)`` callback the runners call.
+
+    On a terminal it is a tqdm bar. Anywhere else (a log file, a pipe, CI), where a bar would show
+    nothing, it prints plain lines::
+
+        sweep: 120/465 samples (26 %), 3.1 min elapsed, ~8.9 min left
+
+    one whenever another ``step`` of the work (a tenth) is done or ``interval`` seconds have passed
+    since the last line, whichever comes first, and always one when the last task is done (that
+    line has no time left). The first call gives the starting point: tasks a resumed run already
+    holds are said once (``sweep: 120/465 samples already done``) and left out of the rate the
+    time left is estimated from.
+
+    Args:
+        desc: the command's name, the start of every line.
+        unit: what a task is (``sample``); lines count it in the plural.
+        total: the number of tasks, if known before the first call (each call says it again).
+        stream: where it goes (default: ``sys.stderr``).
+        step: fraction of the work between two lines, in (0, 1].
+        interval: seconds between two lines when the work goes slower than ``step`` per interval [s].
+        clock: seconds from any fixed origin (tests pass their own) [s].
+    """
+
+    def __init__(
+        self,
+        desc: str,
+        unit: str,
+        total: int = 0,
+        *,
+        stream: TextIO | None = None,
+        step: float = 0.1,
+        interval: float = 10.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if not 0.0 < step <= 1.0:
+            raise ValueError(f"step must be in (0, 1]. Got {step!r} instead.")
+        if not interval > 0:
+            raise ValueError(f"interval must be > 0 s. Got {interval!r} instead.")
+        self.desc = desc
+        self.unit = unit
+        self.stream = stream if stream is not None else sys.stderr
+        self.step = step
+        self.interval = interval
+        self.clock = clock
+        self.t0 = clock()
+        self._bar: Any = None
+        if _isatty(self.stream):
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, unit=unit, desc=desc, file=self.stream)
+        self._start: tuple[int, float] | None = None  # (done, time) at the first call
+        self._last: tuple[int, float] = (0, self.t0)  # (done, time) at the last line
+        self._closed = False
+
+    @property
+    def lines(self) -> bool:
+        """Whether it prints lines (no terminal) rather than a bar."""
+        return self._bar is None
+
+    def __call__(self, done: int, total: int) -> None:
+        now = self.clock()
+        if self._bar is not None:
+            self._bar.total = total
+            self._bar.n = done
+            self._bar.refresh()
+        if self._start is None:
+            self._start = (done, now)
+            self._last = (done, now)
+            if self.lines and done > 0:
+                self._print(f"{self.desc}: {done}/{total} {self.unit}s already done")
+            return
+        last_done, last_t = self._last
+        if not self.lines or done <= last_done:
+            return
+        if done >= total or done - last_done >= self.step * total - 1e-9 or now - last_t >= self.interval:
+            self._print(self.line(done, total, now))
+            self._last = (done, now)
+
+    def line(self, done: int, total: int, now: float) -> str:
+        """The progress line for ``done`` of ``total`` tasks at time ``now`` [s]."""
+        pct = 100 if done >= total else min(round(100 * done / total), 99)  # 100 % only at the end
+        text = f"{self.desc}: {done}/{total} {self.unit}s ({pct} %), {_duration(now - self.t0)} elapsed"
+        start_done, start_t = self._start if self._start is not None else (0, self.t0)
+        if done < total and done > start_done and now > start_t:
+            left = (total - done) * (now - start_t) / (done - start_done)
+            text += f", ~{_duration(left)} left"
+        return text
+
+    def _print(self, text: str) -> None:
+        with contextlib.suppress(OSError, ValueError):  # a closed or broken stderr does not stop the work
+            print(text, file=self.stream, flush=True)
+
+    def close(self) -> None:
+        """End the bar (nothing to do for lines); safe to call again."""
+        if self._bar is not None and not self._closed:
+            self._bar.close()
+        self._closed = True
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _isatty(stream: TextIO) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, OSError, ValueError):
+        return False
+
+
+def _duration(seconds: float) -> str:
+    """``42 s``, ``3.1 min`` or ``1.7 h``."""
+    if seconds < 59.5:
+        return f"{max(seconds, 0.0):.0f} s"
+    if seconds < 3600 - 3:
+        return f"{seconds / 60:.1f} min"
+    return f"{seconds / 3600:.1f} h"
 
 
 def _first_line(exc: BaseException) -> str:

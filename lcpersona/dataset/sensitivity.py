@@ -119,7 +119,8 @@ def sensitivity(
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> SensitivityResult:
-    """Run the one-at-a-time study (see the module docstring)."""
+    """Run the one-at-a-time study (see the module docstring); ``progress(done, total)`` is called
+    before the first run and after every run."""
     from lcpersona.sim.suite import SUITE
 
     names = tuple(suite) if suite is not None else SUITE
@@ -134,6 +135,8 @@ def sensitivity(
         run_point, workers=workers, executor=executor, scheduler=scheduler
     )
     rows: list[dict[str, Any]] = []
+    if progress:
+        progress(0, len(payloads))
     for n, (_, row) in enumerate(runner.run(payloads), start=1):
         rows.append(row)
         if progress:
