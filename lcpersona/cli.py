@@ -101,6 +101,15 @@ def command(fn: F) -> F:
     return fn
 
 
+def _shipped_scenario_names() -> list[str]:
+    """The names of the scenarios in the package (``lcpersona/data/scenarios/*.yaml``), for the help:
+    read without importing the simulator (``lcpersona.sim.scenario.shipped_scenarios`` says the same)."""
+    from importlib import resources
+
+    folder = resources.files("lcpersona") / "data" / "scenarios"
+    return sorted(ref.name[: -len(".yaml")] for ref in folder.iterdir() if ref.name.endswith(".yaml"))
+
+
 @command
 def presets(
     table: Annotated[str | None, typer.Option(help="A style table file (.json or .csv); default: the paper's.")] = None,
@@ -230,7 +239,11 @@ def drive(
     ] = None,
     params: Annotated[str | None, typer.Option(help="One parameter set (.json with the 12 parameters).")] = None,
     scenario: Annotated[
-        str | None, typer.Option(help="Scenario file (.yaml/.toml/.json); default: three-vehicle.")
+        str | None,
+        typer.Option(
+            help=f"A shipped scenario by name ({', '.join(_shipped_scenario_names())}) or a scenario file "
+            "(.yaml/.toml/.json); default: three_vehicle."
+        ),
     ] = None,
     commonroad: Annotated[
         str | None,

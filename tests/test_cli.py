@@ -77,6 +77,20 @@ def test_out_of_range_option_is_rejected() -> None:
     assert "Invalid value for '--speed'" in res.output
 
 
+def test_drive_help_lists_the_shipped_scenarios_and_help_shows_units() -> None:
+    from lcpersona.sim.scenario import shipped_scenarios
+
+    res = runner.invoke(app, ["drive", "--help"])
+    assert res.exit_code == 0, res.output
+    text = " ".join(res.output.split())  # the help is wrapped at the terminal's width
+    names = ", ".join(shipped_scenarios())
+    assert len(shipped_scenarios()) == 8 and names.startswith("above_limit, blocked_stopped_car, ")
+    expected = f"--scenario <str> A shipped scenario by name ({names}) or a scenario file (.yaml/.toml/.json); "
+    assert expected + "default: three_vehicle." in text
+    res = runner.invoke(app, ["plan", "--help"])
+    assert "Ego speed [m/s], 1 to 60." in " ".join(res.output.split())  # square brackets printed, not markup
+
+
 def test_drive_json_reports_events_and_writes_the_trace(tmp_path: Path) -> None:
     res = runner.invoke(app, ["drive", "--style", "aggressive", "--level", "L3", "--json", "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
