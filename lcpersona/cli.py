@@ -356,9 +356,13 @@ def drive(
         "wall_s": round(result.wall_time, 3),
         "qp_s": round(result.qp_time, 3),
     }
+    verdict = "valid" if rep.valid else "INVALID: " + rep.invalid_reason
     if scene is not None and traffic is not None:
-        from lcpersona.interop.commonroad import goal_reached
+        from lcpersona.interop.commonroad import drive_verdict, goal_reached
 
+        reached = goal_reached(scene, result.trace)
+        # a recorded scenario's task is its goal without collision, not a lane change to measure
+        verdict = drive_verdict(rep, traffic.collisions, reached)[1]
         data["commonroad"] = {
             "benchmark_id": str(scene.scenario_id),
             "planning_problem": scene.planning_problem_id,
@@ -371,7 +375,7 @@ def drive(
             "ended_by": result.ended_by,
             "road_length_m": round(sc.road.length, 1),
             "completed": result.ended_by in ("duration", "road end"),
-            "goal_reached": goal_reached(scene, result.trace),
+            "goal_reached": reached,
             "plan_failures": result.plan_failures,
         }
     if out_dir is not None:
@@ -401,7 +405,7 @@ def drive(
         )
         if interpretation.fallback_from:
             typer.echo(f"  (fell back from {interpretation.fallback_from}: {interpretation.error})")
-    typer.echo(f"{st.value} {label} on '{sc.name}': {'valid' if rep.valid else 'INVALID: ' + rep.invalid_reason}")
+    typer.echo(f"{st.value} {label} on '{sc.name}': {verdict}")
     if "commonroad" in data:
         cr: dict[str, Any] = data["commonroad"]  # type: ignore[assignment]
         typer.echo(

@@ -31,9 +31,10 @@ from __future__ import annotations
 import math
 import re
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -44,9 +45,13 @@ from lcpersona.sim.scenario import EgoSpec, Scenario
 from lcpersona.sim.traffic import MIN_DL, PERCEPTION_BEHIND, PERCEPTION_RADIUS, EgoPose, VehicleSnapshot
 from lcpersona.vehicle import VehicleParams
 
+if TYPE_CHECKING:
+    from lcpersona.sim.kpi import RunReport
+
 __all__ = [
     "CommonRoadScene",
     "CommonRoadTraffic",
+    "drive_verdict",
     "goal_reached",
     "load_commonroad",
     "solution_states",
@@ -571,6 +576,34 @@ def solution_states(scene: CommonRoadScene, trace: Any) -> list[Any]:
 def goal_reached(scene: CommonRoadScene, trace: Any) -> bool:
     """Whether a state of the drive satisfies the planning problem's goal (commonroad-io's check)."""
     return any(bool(scene.goal.is_reached(st)) for st in solution_states(scene, trace))
+
+
+def drive_verdict(report: RunReport, collisions: Sequence[tuple[float, str]], reached: bool) -> tuple[bool, str]:
+    """Whether a CommonRoad drive did its planning problem's task, and the words for it.
+
+    The task is the scenario's: reach the goal with no collision (``collisions``: CommonRoad's
+    occupancy check, ``(t, obstacle)``; and the safety monitor's), on the road and in control.
+    ``report.valid`` answers another question: whether the run is a KPI sample of a lane change (the
+    sweep's), which a recorded scenario need not give (the A9's ego follows the car ahead). Where
+    that is the only thing missing it is said as what it is, not as a failed drive::
+
+        goal reached without collision (not a lane-change KPI sample: no lane change)
+        FAILED: collision with O11 at t = 2.20 s (CommonRoad occupancy check)
+    """
+    safe = report.safety is None or report.safety.safe
+    if collisions:
+        t, name = collisions[0]
+        problem = f"collision with {name} at t = {t:.2f} s (CommonRoad occupancy check)"
+    elif not safe:
+        problem = report.invalid_reason  # the monitor's findings are the report's first reasons
+    elif not reached:
+        problem = "goal not reached"
+    else:
+        problem = ""
+    text = f"FAILED: {problem}" if problem else "goal reached without collision"
+    if safe and not collisions and report.invalid_reason:
+        text += f" (not a lane-change KPI sample: {report.invalid_reason})"
+    return not problem, text
 
 
 def write_solution(scene: CommonRoadScene, trace: Any, path: str | Path) -> Path:

@@ -30,6 +30,8 @@ from tests.interop.conftest import (
     RIGHT,
     ROUNDING,
     BuiltHighway,
+    BuiltObstacle,
+    build_highway,
     find_shared_scenario,
 )
 
@@ -195,6 +197,46 @@ def test_drive_commonroad_runs_to_the_end_without_collision_and_writes_a_solutio
     reached = [s.time_step for s in states if goal.is_reached(s)]
     assert reached and reached[0] > b.n_steps // 2 and reached[-1] == b.n_steps
     assert json.loads((out / "summary.json").read_text())["solution"] == str(out / "solution.xml")
+
+
+def test_a_drive_that_reaches_its_goal_without_collision_is_not_called_invalid(built_highway: BuiltHighway) -> None:
+    # the ego follows the slower car ahead: no lane change, so no KPI sample; the drive itself succeeded
+    res = runner.invoke(app, ["drive", "--commonroad", str(built_highway.path)])
+    assert res.exit_code == 0, res.output
+    lines = res.output.splitlines()
+    assert lines[0] == (
+        "normal L2 on 'CommonRoad ZAM_Highway-1': goal reached without collision "
+        "(not a lane-change KPI sample: no lane change)"
+    )
+    assert lines[1] == (
+        "  CommonRoad ZAM_Highway-1: 4 obstacles, 0 collisions (31 time steps checked), completed, goal reached"
+    )
+    assert "INVALID" not in res.output
+
+
+@pytest.mark.parametrize(
+    ("build", "first_line"),
+    [
+        (  # the goal area lies beyond where 6 s at 25 m/s take the ego
+            {"obstacles": (AHEAD, RIGHT, ENDS_EARLY, BEHIND), "goal_s": (330.0, 390.0), "map_id": 4},
+            "normal L2 on 'CommonRoad ZAM_Highway-4': FAILED: goal not reached "
+            "(not a lane-change KPI sample: no lane change)",
+        ),
+        (  # one lane, a recorded car from behind at 40 m/s that does not brake: it runs into the ego
+            {"n_lanes": 1, "ego_lane": 0, "obstacles": (BuiltObstacle(51, lane=0, s=0.0, speed=40.0, until=6.0),),
+             "map_id": 5},
+            "normal L2 on 'CommonRoad ZAM_Highway-5': FAILED: collision with O51 at t = 2.60 s "
+            "(CommonRoad occupancy check)",
+        ),
+    ],
+)  # fmt: skip
+def test_a_drive_that_misses_its_goal_or_collides_says_failed(
+    build: dict[str, Any], first_line: str, tmp_path: Path
+) -> None:
+    path = build_highway(tmp_path / "scenario.xml", **build).path
+    res = runner.invoke(app, ["drive", "--commonroad", str(path)])
+    assert res.exit_code == 0, res.output
+    assert res.output.splitlines()[0] == first_line
 
 
 def test_commonroad_errors_are_one_line(built_highway: BuiltHighway, tmp_path: Path) -> None:
