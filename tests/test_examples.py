@@ -65,3 +65,38 @@ def test_intensity_to_apollo_example(tmp_path: Path) -> None:
     assert t_lc == sorted(t_lc, reverse=True) and ay == sorted(ay)  # quicker and harder with X
     assert out[5] == "apollo_files=4 round_trip=True"
     assert (tmp_path / "apollo" / "modules/planning/tasks/lane_change_path/conf/default_conf.pb.txt").is_file()
+
+
+def test_the_example_table_is_the_derived_table_as_the_project_writes_it() -> None:
+    from lcpersona.params import StyleTable
+
+    shipped = (ROOT / "examples" / "derived_table.csv").read_text(encoding="utf-8")
+    assert shipped == StyleTable.load("derived").to_csv()  # what StyleTable.save writes for a .csv
+    assert StyleTable.load(ROOT / "examples" / "derived_table.csv").to_csv() == shipped  # and reads back
+
+
+def test_the_example_scenario_waits_for_the_faster_car_then_overtakes_the_truck() -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from lcpersona.cli import app
+
+    res = CliRunner().invoke(
+        app,
+        ["drive", "--table", str(ROOT / "examples" / "derived_table.csv"),
+         "--scenario", str(ROOT / "examples" / "scenario.yaml"), "--json"],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)
+    assert data["scenario"] == "example, overtake a truck on three lanes" and data["valid"] is True
+    changes = [(e["from_lane"], e["to_lane"]) for e in data["lane_changes"]]
+    assert changes == [(0, 1), (1, 0)]  # past the truck and back right
+    assert data["lane_changes"][0]["t_start"] > 5.0  # not before the car in the middle lane has passed
+
+
+def test_the_example_command_file_holds_six_commands() -> None:
+    from lcpersona.cli import _read_commands
+
+    commands = _read_commands(str(ROOT / "examples" / "commands.txt"))
+    assert len(commands) == 6 and commands[0] == "I'm late for my flight"

@@ -239,6 +239,23 @@ def test_a_drive_that_misses_its_goal_or_collides_says_failed(
     assert res.output.splitlines()[0] == first_line
 
 
+def test_the_shipped_example_is_the_scenario_the_tests_build(built_highway: BuiltHighway) -> None:
+    # examples/ZAM_Highway-1.xml (the README's CommonRoad drive) is build_highway's file for the
+    # built_highway fixture, as commonroad-io writes it; only the date it was written and the order
+    # of the tags (a set) may differ
+    shipped = (Path(__file__).resolve().parents[2] / "examples" / "ZAM_Highway-1.xml").read_text(encoding="utf-8")
+    built = built_highway.path.read_text(encoding="utf-8")
+    date, tags = re.compile(r' date="\d{4}-\d{2}-\d{2}"'), re.compile(r"<scenarioTags>(.*?)</scenarioTags>", re.DOTALL)
+
+    def tag_set(text: str) -> set[str]:
+        found = tags.findall(text)
+        assert len(found) == 1 and len(date.findall(text)) == 1
+        return {t.strip() for t in found[0].split()}
+
+    assert tag_set(shipped) == tag_set(built) == {"<highway/>", "<multi_lane/>"}
+    assert tags.sub("", date.sub("", shipped)) == tags.sub("", date.sub("", built))
+
+
 def test_commonroad_errors_are_one_line(built_highway: BuiltHighway, tmp_path: Path) -> None:
     with pytest.raises(InteropError, match=r"no such CommonRoad file"):
         load_commonroad(tmp_path / "none.xml")
