@@ -82,6 +82,11 @@ def number_in(low: float | None = None, high: float | None = None) -> Callable[[
     return check
 
 
+def _folder(path: str) -> str:
+    """A folder as a message names it: with one trailing slash (``--out run/`` is ``run/``, not ``run//``)."""
+    return path.rstrip("/") + "/"
+
+
 def _g(x: float | None, none: str) -> str:
     return none if x is None else f"{x:g}"
 
@@ -426,7 +431,9 @@ def drive(
     )
     if out:
         extra = ", solution.xml" if scene is not None else ""
-        typer.echo(f"  trace, summary and figure written to {out}/ (trace.csv, summary.json, figure.png{extra})")
+        typer.echo(
+            f"  trace, summary and figure written to {_folder(out)} (trace.csv, summary.json, figure.png{extra})"
+        )
 
 
 @command
@@ -509,7 +516,9 @@ def sweep(
         )  # fmt: skip
     except KeyboardInterrupt:
         progress.close()
-        typer.echo(f"Interrupted: finished samples are stored in {out}/samples.sqlite; re-run with --resume.", err=True)
+        typer.echo(
+            f"Interrupted: finished samples are stored in {_folder(out)}samples.sqlite; re-run with --resume.", err=True
+        )
         raise typer.Exit(code=130) from None
     finally:
         progress.close()
@@ -530,7 +539,8 @@ def sweep(
     else:
         typer.echo((Path(out) / "summary.txt").read_text().rstrip())
         typer.echo(
-            f"({stats.computed} computed, {stats.skipped} already stored, {stats.wall_s:.1f} s); outputs in {out}/"
+            f"({stats.computed} computed, {stats.skipped} already stored, {stats.wall_s:.1f} s); "
+            f"outputs in {_folder(out)}"
         )
     if stats.pending:
         typer.echo(
@@ -681,7 +691,7 @@ def evaluate(
     except KeyboardInterrupt:
         progress.close()
         kept = (
-            f"finished drives are kept in {out}/drives; re-run the same command to finish"
+            f"finished drives are kept in {_folder(out)}drives; re-run the same command to finish"
             if out
             else ("nothing was kept (no --out); a drive is deterministic, so re-running gives the same result")
         )
@@ -712,7 +722,7 @@ def evaluate(
             ref = result["reference"]
             typer.echo(f"SUMO's own car on the same seeds: {ref['changes_per_km']} lane changes per km.")
         if out:
-            typer.echo(f"Outputs in {out}/")
+            typer.echo(f"Outputs in {_folder(out)}")
     if ev.pending:
         typer.echo(f"Warning: {len(ev.pending)} drive(s) kept failing and are missing from the table.", err=True)
         raise typer.Exit(code=1)
@@ -755,7 +765,7 @@ def stress(
         )  # fmt: skip
     except KeyboardInterrupt:
         progress.close()
-        kept = f"finished runs are kept in {out}/runs; re-run the same command to finish" if out else "no --out"
+        kept = f"finished runs are kept in {_folder(out)}runs; re-run the same command to finish" if out else "no --out"
         typer.echo(f"Interrupted: {kept}.", err=True)
         raise typer.Exit(code=130) from None
     finally:
@@ -1060,7 +1070,7 @@ def eval(
                                for r in rows]))  # fmt: skip
         return
     typer.echo(format_table(rows))
-    typer.echo(f"written: {path} and confusion matrices in {out}/")
+    typer.echo(f"written: {path} and confusion matrices in {_folder(out)}")
 
 
 rag_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None, help="The RAG dataset: export, generate.")
@@ -1118,7 +1128,7 @@ def export_apollo(
     if as_json:
         typer.echo(json.dumps(data))
         return
-    typer.echo(f"{sel.label} -> Apollo {APOLLO_VERSION} config under {out}/:")
+    typer.echo(f"{sel.label} -> Apollo {APOLLO_VERSION} config under {_folder(out)}:")
     for f in files:
         typer.echo(f"  {f}")
 
@@ -1224,10 +1234,12 @@ def rag_generate(
     finally:
         for agent in {id(a): a for a in agents}.values():
             _close(agent)
-    typer.echo(json.dumps(counts) if as_json else ", ".join(f"{k}: {v}" for k, v in counts.items()) + f" -> {out}/")
+    typer.echo(
+        json.dumps(counts) if as_json else ", ".join(f"{k}: {v}" for k, v in counts.items()) + f" -> {_folder(out)}"
+    )
     if counts["failed"]:
         typer.echo(
-            f"Error: {counts['failed']} of {n} configuration(s) failed (see {out}/failed.jsonl); "
+            f"Error: {counts['failed']} of {n} configuration(s) failed (see {_folder(out)}failed.jsonl); "
             "they stay pending: re-run the same command when the agents are reachable.",
             err=True,
         )

@@ -120,3 +120,10 @@ def test_drive_bad_params_file_is_one_line(tmp_path: Path) -> None:
         f"Error: {bad}: The 'dl_max' parameter of StyleParams must be a float in the range [0.04, 40]. "
         "Got -1.0 instead."
     )
+
+
+def test_an_output_folder_given_with_a_slash_is_named_with_one(tmp_path: Path) -> None:
+    out = f"{tmp_path}/apollo/"
+    res = runner.invoke(app, ["export", "apollo", "--style", "normal", "--level", "L2", "--out", out])
+    assert res.exit_code == 0, res.output
+    assert res.output.splitlines()[0] == f"normal L2 (table paper) -> Apollo 9.0 config under {tmp_path}/apollo/:"
