@@ -9,7 +9,7 @@ import pytest
 
 from lcpersona.params import PAPER_TABLE
 from lcpersona.sim.kpi import evaluate
-from lcpersona.sim.planner import PATH_DS, REUSE_CYCLES, PlanStart, Planner
+from lcpersona.sim.planner import PATH_DS, REUSE_CYCLES, Planner, PlanStart
 from lcpersona.sim.road import Road
 from lcpersona.sim.simulation import SimConfig, simulate
 from lcpersona.sim.traffic import VehicleSnapshot
