@@ -89,10 +89,13 @@ FILL_MARGIN = 8.0  # [m] no fill vehicle this close to an edge's end (SUMO's lan
 DL_SMOOTHING = 0.5  # weight of the newest difference in the lateral-speed estimate
 #: Cooperation (SumoTraffic.yield_to): a driver asked to let the ego in slows at this rate [m/s^2]
 #: (gentle: a third of R157's 3 m/s^2), in ramps of YIELD_RAMP [s] renewed while the ego asks, to no
-#: less than the ego's speed minus YIELD_UNDERCUT [m/s] (so that the gap opens).
+#: less than the ego's speed minus YIELD_UNDERCUT [m/s] (so that the gap opens) ...
 YIELD_DECEL = 1.0
 YIELD_RAMP = 1.0
 YIELD_UNDERCUT = 2.0
+#: ... and to no less than this share of its speed when first asked (nobody stops for a car that
+#: waits behind a broken-down one).
+YIELD_FLOOR = 0.6
 
 
 def load_libsumo() -> ModuleType:
@@ -415,7 +418,7 @@ class SumoTraffic:
         self._t0 = math.inf  # [s] SUMO's time when the ego started
         self._through_lanes = [ln for ln, k in route.lane_index.items() if k >= 0 and not ln.startswith(":")]
         self._through_set = frozenset(self._through_lanes)
-        self._yielded: set[str] = set()
+        self._yielded: dict[str, float] = {}  # driver asked to let the ego in -> its speed then
 
     # ------------------------------------------------------------------ life cycle
     def start(self, *, speed: float, min_start: float = 50.0, clearance: float = 40.0) -> float:
@@ -709,21 +712,21 @@ class SumoTraffic:
         """Ask the SUMO driver ``name`` (behind the ego in the lane it wants) to let the ego in, as
         SUMO's lane-change model has a blocked car's follower adapt its speed (LC2013's cooperative
         speed adjustment, which an ego moved by TraCI does not get): it slows by YIELD_DECEL for
-        YIELD_RAMP, no lower than the ego's speed minus YIELD_UNDERCUT, and drives on by its own
+        YIELD_RAMP, no lower than the ego's speed minus YIELD_UNDERCUT nor YIELD_FLOOR of its speed
+        when first asked, and drives on by its own
         model once the ego stops asking. Whether the gap is then enough is the admission's decision."""
         tc = self._tc
         if tc is None or name in (EGO_ID, SHADOW_ID) or name not in self._accel:
             return
         try:
             v = float(tc.vehicle.getSpeed(name))
-            floor = max(ego_v - YIELD_UNDERCUT, 0.0)
+            first = self._yielded.setdefault(name, v)
+            floor = max(ego_v - YIELD_UNDERCUT, YIELD_FLOOR * first)
             if v > floor:
                 tc.vehicle.slowDown(name, max(v - YIELD_DECEL * YIELD_RAMP, floor), YIELD_RAMP)
         except Exception as exc:
             raise TrafficError(f"SUMO failed to slow {name!r} for the ego: {_first_line(exc)}") from None
-        if name not in self._yielded:
-            self._yielded.add(name)
-            self.counts.yielded += 1
+        self.counts.yielded = len(self._yielded)
 
     def poses(self) -> list[tuple[float, float, float]]:
         return []  # a changing population: nothing goes into the trace (see :attr:`log`)

@@ -19,6 +19,7 @@ from lcpersona.sim.sumo_bridge import (
     SHADOW_ID,
     STALL_TIME,
     YIELD_DECEL,
+    YIELD_FLOOR,
     YIELD_UNDERCUT,
     SumoTraffic,
     TrafficDemand,
@@ -329,9 +330,11 @@ def test_evaluate_refuses_a_route_slower_than_30_kmh(
     assert not (tmp_path / "o").exists()
 
 
-def test_a_sumo_driver_asked_to_let_the_ego_in_slows_gently(small_net: Path) -> None:
-    """The ego (24 m/s) asks a car 40 m behind in the left lane (30 m/s) to let it in, every cycle
-    for 10 s: the car slows at YIELD_DECEL, down to the ego's speed less YIELD_UNDERCUT."""
+@pytest.mark.parametrize("ego_v", [24.0, 0.0])
+def test_a_sumo_driver_asked_to_let_the_ego_in_slows_gently(small_net: Path, ego_v: float) -> None:
+    """The ego asks a car 40 m behind in the left lane (30 m/s) to let it in, every cycle for 15 s:
+    the car slows at YIELD_DECEL, down to the ego's speed less YIELD_UNDERCUT, and for an ego that
+    stands (behind a broken-down car) to YIELD_FLOOR of its speed, not to a stop."""
     route = load_route(small_net)
     ref = route.road.reference
     tc = load_libsumo()
@@ -348,8 +351,8 @@ def test_a_sumo_driver_asked_to_let_the_ego_in_slows_gently(small_net: Path) -> 
             t, s = t + 0.1, s + 2.4
             traffic.step(0.1, EgoPose(t, *ref.to_xy(s, 0.0), ref.heading(s), 24.0, 0.0, s, 0.0))
         v0, speeds = tc.vehicle.getSpeed("car"), []
-        for _ in range(100):  # 10 s of asking, every planning cycle
-            traffic.yield_to("car", 24.0)
+        for _ in range(150):  # 15 s of asking, every planning cycle
+            traffic.yield_to("car", ego_v)
             t, s = t + 0.1, s + 2.4
             traffic.step(0.1, EgoPose(t, *ref.to_xy(s, 0.0), ref.heading(s), 24.0, 0.0, s, 0.0))
             speeds.append(tc.vehicle.getSpeed("car"))
@@ -359,5 +362,6 @@ def test_a_sumo_driver_asked_to_let_the_ego_in_slows_gently(small_net: Path) -> 
     assert v0 - speeds[19] == pytest.approx(2.0 * YIELD_DECEL, abs=0.25)
     assert min(b - a for a, b in zip(speeds[1:], speeds[:-1], strict=True)) >= -1e-6  # it only slows
     assert max(a - b for a, b in zip(speeds[1:], speeds[:-1], strict=True)) <= 0.1 * YIELD_DECEL + 0.02
-    assert min(speeds) == pytest.approx(24.0 - YIELD_UNDERCUT, abs=0.15)  # and no lower than that
+    floor = max(ego_v - YIELD_UNDERCUT, YIELD_FLOOR * v0)
+    assert min(speeds) == pytest.approx(floor, abs=0.15)  # and no lower than that
     assert traffic.counts.yielded == 1
