@@ -86,10 +86,15 @@ class LaneChangeDecider:
         tracked = {name: t - t0 for name, t0 in self.first_seen.items()}
         return admit(s, v, self.ego_length, others, lo, hi, tracked=tracked, elapsed=elapsed)
 
-    def _blocked(self, lane: int, s: float, v: float, others: list[VehicleSnapshot], ttc: float | None = None) -> bool:
+    def _blocked(
+        self, lane: int, s: float, v: float, others: list[VehicleSnapshot], ttc: float | None = None, *,
+        own: bool = True,
+    ) -> bool:  # fmt: skip
         """A slower vehicle ahead in ``lane`` that the car reaches within ``ttc`` (default
         ``trigger_ttc``), that it already queues behind (within QUEUE_GAP, e.g. stopped behind a
-        broken-down car) or that it follows (within FOLLOW_TIME_GAP at the ego's speed)."""
+        broken-down car) or, in its own lane (``own``), that it follows (within
+        FOLLOW_TIME_GAP at the ego's speed; applied to the lane on the right it kept a car in dense
+        traffic from ever returning there)."""
         horizon = self.config.trigger_ttc if ttc is None else ttc
         lo, hi = self.road.lane_bounds(lane)
         for o in others:
@@ -97,7 +102,7 @@ class LaneChangeDecider:
                 gap = o.s - s - (o.length + self.ego_length) / 2
                 closing = max(v - o.v, 1e-3)
                 # (the follow gap not in the decider as before the envelope, which derived the table)
-                follow = FOLLOW_TIME_GAP * v if self.safety else 0.0
+                follow = FOLLOW_TIME_GAP * v if self.safety and own else 0.0
                 if gap / closing < horizon or gap < max(QUEUE_GAP, follow):
                     return True
         return False
@@ -146,7 +151,7 @@ class LaneChangeDecider:
             if (
                 self.target is None
                 and road.has_lane(right)
-                and not self._blocked(right, s, v, others, self.config.keep_right_ttc)
+                and not self._blocked(right, s, v, others, self.config.keep_right_ttc, own=False)
                 and self._admit(right, s, v, others, t, 0.0).ok
             ):
                 self.target = right

@@ -53,3 +53,17 @@ def test_without_the_safety_envelope_nobody_is_asked() -> None:
     # Apollo's test alone refuses a car 8 m behind; the decider before the envelope asked nobody
     asks = _decide([TRUCK, _snap("behind", 992.0, 3.5, 24.0)], TIMES, safety=False)
     assert set(asks) == {""}
+
+
+def test_a_slower_car_within_the_follow_gap_blocks_the_own_lane_not_the_return_right() -> None:
+    # one lane: the ego (25 m/s) 40 m behind a 24.5 m/s car: 80 s to reach it, but inside the 2 s
+    # follow gap, so its lane is blocked (the yield braking applies); 60 m behind it is not
+    for gap, blocked in ((40.0, True), (60.0, False)):
+        dec = LaneChangeDecider(Road(n_lanes=1), DeciderConfig(), cruise_speed=33.0, ego_length=EGO_LEN)
+        d = dec.update(0.0, 1000.0, 0.0, 25.0, [VehicleSnapshot("lead", 1000.0 + gap, 0.0, 24.5, 4.8, 1.9)])
+        assert d.blocked is blocked
+    # two lanes, the ego in the left one: a car as slow 40 m ahead in the right lane does not keep
+    # it from returning there (the keep-right test is the time to reach it, 80 s)
+    dec = LaneChangeDecider(Road(n_lanes=2), DeciderConfig(), cruise_speed=33.0, ego_length=EGO_LEN)
+    d = dec.update(0.0, 1000.0, 3.75, 25.0, [VehicleSnapshot("right", 1040.0, 0.0, 24.5, 4.8, 1.9)])
+    assert d.changing and d.target_lane == 0
