@@ -17,16 +17,19 @@ pytestmark = pytest.mark.slow
 
 
 def test_the_paper_table_on_the_default_motorway_orders_like_the_paper() -> None:
-    """The issue's acceptance run: 9 presets, one drive each, on 2 workers."""
-    res = runner.invoke(app, ["evaluate", "--table", "paper", "--seeds", "1", "--workers", "2", "--json"])
+    """The issue's acceptance run: 9 presets, three drives each (seeds 1-3), on 2 workers. One seed
+    is too few for the whole-drive lateral ranks: which curves the 11-12 changes of the close
+    conservative rows meet decides their whole-drive E_ay (seed 1: Spearman 0.867, the changes' own
+    E_ay 0.967; seeds 1-3: 0.917; docs/evaluation.md)."""
+    res = runner.invoke(app, ["evaluate", "--table", "paper", "--seeds", "3", "--workers", "2", "--json"])
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)
-    assert out["runs"] == 9 and out["collisions"] == 0 and out["sumo_collisions"] == 0
+    assert out["runs"] == 27 and out["collisions"] == 0 and out["sumo_collisions"] == 0
     rows = out["rows"]
     assert [(r["style"], r["level"]) for r in rows] == [
         (s, lv) for s in ("aggressive", "normal", "conservative") for lv in ("L1", "L2", "L3")
     ]
-    assert all(r["n_lane_changes"] >= 3 for r in rows)
+    assert all(r["n_lane_changes"] >= 9 for r in rows)  # 3 a drive on average
     # the safety envelope's acceptance (issue: a style changes comfort, never safety): UN R157's
     # follower braking and R79's critical distance in every row, on the road and in control
     for r in rows:
