@@ -41,6 +41,7 @@ from lcpersona.planning.path import path_horizon
 from lcpersona.safety.monitor import monitor_run
 from lcpersona.safety.rules import R79_DECELERATION
 from lcpersona.sim.car_following import desired_gap
+from lcpersona.sim.decider import FOLLOW_TIME_GAP
 from lcpersona.sim.kpi import WINDOWS, lane_change_events
 from lcpersona.sim.road import PolylineLine
 from lcpersona.sim.scenario import DeciderConfig, EgoSpec, Scenario
@@ -204,7 +205,7 @@ def drive(
             name=f"{route.net_path.name}:{route.edges[0]}->{route.edges[-1]}", road=route.road,
             speed_limit=route.speed_limit, duration=cfg.max_duration,
             ego=EgoSpec(lane=0, s=s0, speed=traffic.start_speed, cruise=route.speed_limit), traffic=(),
-            decider=DeciderConfig(keep_right_ttc=cfg.keep_right_ttc),
+            decider=DeciderConfig(keep_right_ttc=cfg.keep_right_ttc, follow_time_gap=FOLLOW_TIME_GAP),
             source=str(route.net_path),
         )  # fmt: skip
         if isinstance(route.road.reference, PolylineLine):

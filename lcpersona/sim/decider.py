@@ -14,8 +14,9 @@ __all__ = ["ASK_AFTER", "FOLLOW_TIME_GAP", "QUEUE_GAP", "Decision", "LaneChangeD
 
 #: A slower vehicle closer than this ahead blocks the lane whatever the closing speed [m] ...
 QUEUE_GAP = 25.0
-#: ... and so does one the ego follows within this time gap [s] (matched to its speed, the time to
-#: reach it is endless; the ego is still held below its cruise speed)
+#: ... and, where the decider's config asks for it (``follow_time_gap``; ``evaluate``: this), so
+#: does one the ego follows within that time gap [s] (matched to its speed, the time to reach it is
+#: endless; the ego is still held below its cruise speed)
 FOLLOW_TIME_GAP = 2.0
 #: After this long blocked with the change refused because of a vehicle behind in the target lane,
 #: the ego signals and asks that vehicle to let it in [s] (:attr:`Decision.ask`).
@@ -92,17 +93,17 @@ class LaneChangeDecider:
     ) -> bool:  # fmt: skip
         """A slower vehicle ahead in ``lane`` that the car reaches within ``ttc`` (default
         ``trigger_ttc``), that it already queues behind (within QUEUE_GAP, e.g. stopped behind a
-        broken-down car) or, in its own lane (``own``), that it follows (within
-        FOLLOW_TIME_GAP at the ego's speed; applied to the lane on the right it kept a car in dense
-        traffic from ever returning there)."""
+        broken-down car) or, in its own lane (``own``), that it follows (within the config's
+        ``follow_time_gap`` at the ego's speed; applied to the lane on the right it kept a car in
+        dense traffic from ever returning there)."""
         horizon = self.config.trigger_ttc if ttc is None else ttc
         lo, hi = self.road.lane_bounds(lane)
         for o in others:
             if lo <= o.l < hi and o.s > s and o.v < self.cruise - 0.5:
                 gap = o.s - s - (o.length + self.ego_length) / 2
                 closing = max(v - o.v, 1e-3)
-                # (the follow gap not in the decider as before the envelope, which derived the table)
-                follow = FOLLOW_TIME_GAP * v if self.safety and own else 0.0
+                # (the follow gap: in the own lane, with the envelope, where the config asks for it)
+                follow = self.config.follow_time_gap * v if self.safety and own else 0.0
                 if gap / closing < horizon or gap < max(QUEUE_GAP, follow):
                     return True
         return False

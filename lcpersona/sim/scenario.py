@@ -67,6 +67,9 @@ class DeciderConfig:
         keep_right_ttc: return to the right lane only if no slower car there would be reached within
             this [s] (None: ``trigger_ttc``; a longer one keeps left through a column, like drivers
             who return only for a longer free stretch).
+        follow_time_gap: a slower vehicle the car follows within this time gap also blocks its lane
+            [s] (0: off, as in the scenarios and the dataset; ``evaluate`` uses 2 s: matched to a
+            slower car's speed in traffic, the time to reach it is endless).
     """
 
     trigger_ttc: float = 8.0
@@ -74,6 +77,7 @@ class DeciderConfig:
     freeze_after_abort: float = 1.0
     finish_tolerance: float = 0.3
     keep_right_ttc: float | None = None
+    follow_time_gap: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from lcpersona.sim.decider import ASK_AFTER, LaneChangeDecider
+from lcpersona.sim.decider import ASK_AFTER, FOLLOW_TIME_GAP, LaneChangeDecider
 from lcpersona.sim.road import Road
 from lcpersona.sim.scenario import DeciderConfig
 from lcpersona.sim.traffic import VehicleSnapshot
@@ -57,13 +57,16 @@ def test_without_the_safety_envelope_nobody_is_asked() -> None:
 
 def test_a_slower_car_within_the_follow_gap_blocks_the_own_lane_not_the_return_right() -> None:
     # one lane: the ego (25 m/s) 40 m behind a 24.5 m/s car: 80 s to reach it, but inside the 2 s
-    # follow gap, so its lane is blocked (the yield braking applies); 60 m behind it is not
-    for gap, blocked in ((40.0, True), (60.0, False)):
-        dec = LaneChangeDecider(Road(n_lanes=1), DeciderConfig(), cruise_speed=33.0, ego_length=EGO_LEN)
+    # follow gap, so its lane is blocked (the yield braking applies); 60 m behind it is not, nor
+    # 40 m behind without the follow gap (the scenarios' and the dataset's decider)
+    for gap, follow, blocked in ((40.0, FOLLOW_TIME_GAP, True), (60.0, FOLLOW_TIME_GAP, False), (40.0, 0.0, False)):
+        config = DeciderConfig(follow_time_gap=follow)
+        dec = LaneChangeDecider(Road(n_lanes=1), config, cruise_speed=33.0, ego_length=EGO_LEN)
         d = dec.update(0.0, 1000.0, 0.0, 25.0, [VehicleSnapshot("lead", 1000.0 + gap, 0.0, 24.5, 4.8, 1.9)])
         assert d.blocked is blocked
     # two lanes, the ego in the left one: a car as slow 40 m ahead in the right lane does not keep
     # it from returning there (the keep-right test is the time to reach it, 80 s)
-    dec = LaneChangeDecider(Road(n_lanes=2), DeciderConfig(), cruise_speed=33.0, ego_length=EGO_LEN)
+    config = DeciderConfig(follow_time_gap=FOLLOW_TIME_GAP)
+    dec = LaneChangeDecider(Road(n_lanes=2), config, cruise_speed=33.0, ego_length=EGO_LEN)
     d = dec.update(0.0, 1000.0, 3.75, 25.0, [VehicleSnapshot("right", 1040.0, 0.0, 24.5, 4.8, 1.9)])
     assert d.changing and d.target_lane == 0
