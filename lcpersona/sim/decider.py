@@ -98,13 +98,13 @@ class LaneChangeDecider:
         dense traffic from ever returning there)."""
         horizon = self.config.trigger_ttc if ttc is None else ttc
         lo, hi = self.road.lane_bounds(lane)
+        # the follow gap: in the own lane, with the envelope, where the config asks for it
+        near = max(QUEUE_GAP, self.config.follow_time_gap * v if self.safety and own else 0.0)
         for o in others:
             if lo <= o.l < hi and o.s > s and o.v < self.cruise - 0.5:
                 gap = o.s - s - (o.length + self.ego_length) / 2
                 closing = max(v - o.v, 1e-3)
-                # (the follow gap: in the own lane, with the envelope, where the config asks for it)
-                follow = self.config.follow_time_gap * v if self.safety and own else 0.0
-                if gap / closing < horizon or gap < max(QUEUE_GAP, follow):
+                if gap / closing < horizon or gap < near:
                     return True
         return False
 

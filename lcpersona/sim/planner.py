@@ -72,8 +72,6 @@ FOOTPRINT_PASSES = 3
 EDGE_TOLERANCE = 0.05
 #: Length [m] over which a start outside the road-clipped bounds is brought back inside them.
 PATH_RAMP = 20.0
-#: The path weights an emergency swerve may use when the style's path cannot clear a blocking vehicle
-#: (the sweep ranges' most dynamic end; docs/safety.md): safety overrides comfort.
 #: Path reuse (Apollo's PathReuseDecider, lane follow only): the last solved path is driven on while
 #: the car keeps its lane within REUSE_DEVIATION [m] (and REUSE_SLOPE in l') of it, the path stays
 #: inside this cycle's corridor and friction bound, and at most REUSE_CYCLES cycles have passed since
@@ -81,6 +79,8 @@ PATH_RAMP = 20.0
 REUSE_DEVIATION = 0.05
 REUSE_SLOPE = 0.01
 REUSE_CYCLES = 10
+#: The path weights an emergency swerve may use when the style's path cannot clear a blocking vehicle
+#: (the sweep ranges' most dynamic end; docs/safety.md): safety overrides comfort.
 EVASIVE_WEIGHTS = {"w_l": 4.0, "w_dl": 5.0, "w_ddl": 100.0, "w_dddl": 3000.0}
 
 

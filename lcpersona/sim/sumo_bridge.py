@@ -594,6 +594,7 @@ class SumoTraffic:
     def _finish_counts(self) -> None:
         c = self.counts
         c.density_mean = float(np.mean(self._density_samples)) if self._density_samples else c.density_at_start
+        c.yielded = len(self._yielded)
         if self._log is None or not self._log.exists():
             return
         text = self._log.read_text(encoding="utf-8", errors="replace")
@@ -713,8 +714,8 @@ class SumoTraffic:
         SUMO's lane-change model has a blocked car's follower adapt its speed (LC2013's cooperative
         speed adjustment, which an ego moved by TraCI does not get): it slows by YIELD_DECEL for
         YIELD_RAMP, no lower than the ego's speed minus YIELD_UNDERCUT nor YIELD_FLOOR of its speed
-        when first asked, and drives on by its own
-        model once the ego stops asking. Whether the gap is then enough is the admission's decision."""
+        when first asked, and drives on by its own model once the ego stops asking. Whether the gap
+        is then enough is the admission's decision. ``counts.yielded``: the drivers asked."""
         tc = self._tc
         if tc is None or name in (EGO_ID, SHADOW_ID) or name not in self._accel:
             return
@@ -726,7 +727,6 @@ class SumoTraffic:
                 tc.vehicle.slowDown(name, max(v - YIELD_DECEL * YIELD_RAMP, floor), YIELD_RAMP)
         except Exception as exc:
             raise TrafficError(f"SUMO failed to slow {name!r} for the ego: {_first_line(exc)}") from None
-        self.counts.yielded = len(self._yielded)
 
     def poses(self) -> list[tuple[float, float, float]]:
         return []  # a changing population: nothing goes into the trace (see :attr:`log`)
