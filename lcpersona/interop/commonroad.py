@@ -234,7 +234,7 @@ def _smooth_centre_line(xy: np.ndarray) -> np.ndarray:
     keep = np.concatenate([[True], seg > 1e-6])
     xy = xy[keep]
     if len(xy) < 4:
-        return xy
+        return np.asarray(xy)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     # densify first, so the spline follows the straight segments and not only the vertices
     dense_s = np.linspace(0.0, s[-1], max(int(s[-1] / 2.0), len(xy)))

@@ -439,7 +439,7 @@ class Planner:
         a0 = max(start.a, -20.0)
         a = np.maximum(a0 + COMFORT_JERK * t, min(a0, floor))
         v = start.v + np.concatenate([[0.0], np.cumsum(0.5 * (a[1:] + a[:-1]) * np.diff(t))])
-        return np.maximum(v, 0.0)
+        return np.asarray(np.maximum(v, 0.0), dtype=np.float64)
 
     def _v_limit(
         self, start: PlanStart, s_ref: FloatArray, path_s: FloatArray, kappa: FloatArray, a_min: float
