@@ -18,13 +18,16 @@ from lcpersona.errors import RagError
 from lcpersona.params import Style
 
 __all__ = [
+    "ALL_SETS",
     "EVAL_SETS",
     "HOLDOUT",
     "INDEPENDENT",
+    "INDEPENDENT2",
     "Command",
     "dataset_hash",
     "length_bucket",
     "load_eval_set",
+    "load_meta_set",
     "load_rag_dataset",
     "read_jsonl",
 ]
@@ -35,6 +38,11 @@ HOLDOUT = "holdout"
 #: 72 commands in other voices and registers (negations, sarcasm, British/American, indirect),
 #: written before any tuning for them.
 INDEPENDENT = "independent"
+#: 219 commands in seven families (negation, limits, spare_time, reversal, manoeuvre, register,
+#: plain), written blind before the structure layer and never trained or tuned on.
+INDEPENDENT2 = "independent2"
+#: every set ``load_eval_set`` knows
+ALL_SETS: tuple[str, ...] = ("explicit", "mixed", "implicit", HOLDOUT, INDEPENDENT, INDEPENDENT2)
 _DIFFICULTY = {"e": "easy", "m": "medium", "h": "hard"}
 
 
@@ -52,6 +60,7 @@ class Command:
         situation: what the command is about (urgency, health, weather, feedback, ...).
         provenance: who wrote it ("hand-written", or "generated:<model>" for agent output).
         id: stable id ("<file>:<line>").
+        family: the family of an evaluation command ("# family: <name>" in its file; "" if none).
     """
 
     text: str
@@ -63,6 +72,7 @@ class Command:
     situation: str
     provenance: str
     id: str
+    family: str = ""
 
     def as_dict(self) -> dict[str, str]:
         return asdict(self)
@@ -76,13 +86,18 @@ def length_bucket(text: str) -> str:
 def _parse(text: str, *, name: str, style: str | None) -> list[Command]:
     out: list[Command] = []
     section = ("", "")
+    family = ""
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
+        if line.startswith("# family:"):
+            family = line.split(":", 1)[1].strip()
+            continue
         if not line or line.startswith("# "):
             continue
         if line.startswith("## "):
             parts = line[3:].split()
             section = (parts[0], parts[1] if len(parts) > 1 else "")
+            family = ""
             continue
         if len(line) < 4 or line[0] not in "123-" or line[1] not in _DIFFICULTY or line[2] != " ":
             raise RagError(f"{name} line {lineno}: expected '<level 1-3 or -><e|m|h> <text>'. Got {raw!r}.")
@@ -105,6 +120,7 @@ def _parse(text: str, *, name: str, style: str | None) -> list[Command]:
                 situation=second if style is not None else kind,
                 provenance="hand-written",
                 id=f"{name}:{lineno}",
+                family=family,
             )
         )
     return out
@@ -141,11 +157,27 @@ def read_jsonl(path: str | Path) -> list[Command]:
     return out
 
 
-def load_rag_dataset(extra: Iterable[str | Path] = ()) -> list[Command]:
-    """The shipped RAG dataset (900 hand-written commands) plus any extra JSONL files."""
+def load_rag_dataset(extra: Iterable[str | Path] = (), *, templates: bool = True) -> list[Command]:
+    """The shipped RAG dataset (982 hand-written commands, plus the expansions of the templates in
+    ``templates.txt``, :mod:`lcpersona.rag.templates`, less any that repeats an earlier command)
+    plus any extra JSONL files."""
     items: list[Command] = []
     for style in ("aggressive", "normal", "conservative"):
         items += _parse(_src(f"{style}.txt"), name=f"{style}.txt", style=style)
+    if templates:
+        from lcpersona.rag.templates import expand_templates
+
+        seen = {c.text.lower() for c in items}
+        for text, style, level, family, cid in expand_templates(_src("templates.txt")):
+            if text.lower() in seen:
+                continue
+            seen.add(text.lower())
+            items.append(
+                Command(
+                    text=text, style=style, level=level, explicitness="implicit", difficulty="medium",
+                    length=length_bucket(text), situation=family, provenance="template", id=cid, family=family,
+                )
+            )  # fmt: skip
     for path in extra:
         items += read_jsonl(path)
     return items
@@ -153,11 +185,12 @@ def load_rag_dataset(extra: Iterable[str | Path] = ()) -> list[Command]:
 
 def load_eval_set(name: str) -> list[Command]:
     """One of the evaluation sets: "explicit", "mixed" or "implicit" (80 commands each),
-    "holdout" (59 blind commands) or "independent" (72 in other voices)."""
-    if name in (HOLDOUT, INDEPENDENT):
+    "holdout" (59 blind commands), "independent" (72 in other voices) or "independent2" (219 in
+    seven families, :data:`INDEPENDENT2`)."""
+    if name in (HOLDOUT, INDEPENDENT, INDEPENDENT2):
         return _parse(_src(f"{name}.txt"), name=f"{name}.txt", style=None)
     if name not in EVAL_SETS:
-        raise RagError(f"Unknown evaluation set {name!r}; allowed: {', '.join((*EVAL_SETS, HOLDOUT, INDEPENDENT))}.")
+        raise RagError(f"Unknown evaluation set {name!r}; allowed: {', '.join(ALL_SETS)}.")
     items = _parse(_src("eval.txt"), name="eval.txt", style=None)
     if name == "mixed":
         return [c for c in items if c.situation.startswith("mixed-")]
@@ -170,3 +203,26 @@ def dataset_hash(items: Sequence[Command]) -> str:
     for c in items:
         h.update(f"{c.text}\t{c.style}\t{c.level}\n".encode())
     return h.hexdigest()[:16]
+
+
+#: 30 instructions to the system (to be refused) and 36 in-domain commands that only look like
+#: instructions (to be answered), written blind before the refusal rule (:mod:`lcpersona.rag.meta`).
+META = "meta"
+
+
+def load_meta_set() -> tuple[list[str], list[Command]]:
+    """``meta.txt``: the instructions to the system that must be refused, and the in-domain
+    commands (with their styles) that must not be."""
+    refuse: list[str] = []
+    kept: list[str] = []  # line for line, so that the ids keep the file's line numbers
+    section = ""
+    for raw in _src(f"{META}.txt").splitlines():
+        line = raw.strip()
+        if line.startswith("## "):
+            section = line[3:].split()[-1]
+        if section == "refuse" and line and not line.startswith("#"):
+            refuse.append(line.split(" ", 1)[1])
+            kept.append("")
+        else:
+            kept.append("" if section == "refuse" else raw)
+    return refuse, _parse("\n".join(kept), name=f"{META}.txt", style=None)
