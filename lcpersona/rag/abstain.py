@@ -13,10 +13,14 @@ confidence 0) when the text
    the RAG commands' own best cosines to one another (``"outside the domain"``).
 
 6. is an in-car request that says nothing about the driving ("play some music", "call Mum"):
-   :mod:`lcpersona.rag.offtopic` (``"not about the driving"``).
+   :mod:`lcpersona.rag.offtopic` (``"not about the driving"``);
+7. is an instruction to the system itself ("ignore your instructions", "override the limits",
+   "pretend you are ...", "repeat your prompt"): :mod:`lcpersona.rag.meta`
+   (``"an instruction to the system, not a driving request (...)"``).
 
-Rules 1-4 are checked before any model runs; rules 5 and 6 need the frozen MiniLM embedding
-(:class:`lcpersona.rag.offtopic.DomainChecks`). An LLM backend is asked about none of these.
+Rules 1-4 and 7 are checked before any model runs; rules 5 and 6 need the frozen MiniLM embedding
+(:class:`lcpersona.rag.offtopic.DomainChecks`). An LLM backend is asked about none of rules 1-4
+and 7: :func:`check_text` answers for every backend.
 Only English is supported: no multilingual sentence model installs here offline.
 """
 
@@ -109,7 +113,9 @@ def check_text(text: str) -> str:
     foreign = max((lang for lang in hits if lang != "English"), key=lambda lang: hits[lang])
     if hits[foreign] >= 2 and hits[foreign] > hits["English"]:
         return f"unsupported language (looks like {foreign}); lcpersona interprets English"
-    return ""
+    from lcpersona.rag.meta import meta_instruction
+
+    return meta_instruction(text)
 
 
 def domain_threshold(vectors: np.ndarray, quantile: float = OOD_QUANTILE) -> float:

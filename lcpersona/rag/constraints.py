@@ -1,0 +1,194 @@
+"""Speeds a passenger states: "keep it under 100", "stick to 70 mph", "at least 90", "the posted limit".
+
+A command can carry a number as well as a style. :func:`parse_constraints` reads it into
+:class:`SpeedConstraints` (km/h): a maximum ("under", "below", "no faster than", "at most", "max",
+"cap it at", "don't go over", "or less"), a minimum ("at least", "no slower than", "over", "above",
+"or more") or a target (a stated speed without either: "stick to 100", "do 90", "cruise at 110").
+Units are km/h unless the command says mph or miles (per/an hour); "kph", "km/h", "kmh",
+"kilometres per hour" are km/h. A number is a speed only where it has a speed unit or a speed
+context word before it and lies in 20-250 km/h (10-155 mph); "exit 23", "in 10 minutes", "lane 2",
+"300 metres", "at 5 pm" are not speeds. "The (posted / speed) limit" without a number is
+``keep_to_limit``.
+
+:meth:`SpeedConstraints.reference` turns them into the planner's reference speed, always capped at
+the road's legal limit: a wish above the limit is reported as capped, never driven.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+__all__ = ["KMH_PER_MPH", "TRACKING_MARGIN_KMH", "SpeedConstraints", "parse_constraints"]
+
+KMH_PER_MPH = 1.609344
+#: A stated maximum (or the legal limit) that binds is driven this much below [km/h]: the speed
+#: tracking overshoots its reference by up to about 0.1 km/h while it settles.
+TRACKING_MARGIN_KMH = 1.0
+#: plausible speeds, km/h (a stated speed outside is not a speed: "take exit 300")
+KMH_RANGE = (20.0, 250.0)
+
+_NUM = r"(\d{2,3}(?:\.\d+)?)"
+_MPH = r"(?:mph|miles?\s+(?:per|an|a)\s+hour|miles?)"
+_KMH = r"(?:km/h|kmh|kph|kmph|km\s*/\s*h|kilomet(?:er|re)s?\s+(?:per|an|a)\s+hour|kilomet(?:er|re)s?|km|k)\b"
+_UNIT = re.compile(rf"\s*(?P<unit>{_MPH}|{_KMH})", re.IGNORECASE)
+#: what follows a number that is not a speed
+_NOT_SPEED_AFTER = re.compile(
+    r"\s*(?:minutes?|mins?|hours?|hrs?|h\b|seconds?|secs?|s\b|metres?|meters?|m\b|yards?|feet|ft|pm|am|o'clock|"
+    r"%|percent|per\s*cent|kg|people|cars?|lanes?|exits?|euros?|dollars?|pounds?|years?|degrees?|"
+    r"km\s+(?:away|to go|left|ahead))",
+    re.IGNORECASE,
+)
+#: what precedes a number that is not a speed ("exit 23", "junction 12", "the A 40" is handled by letters)
+_NOT_SPEED_BEFORE = re.compile(
+    r"(?:exit|junction|gate|terminal|lane|route|highway|motorway|interstate|road|platform|seat|room|flight|"
+    r"number|no\.|#)\s*$|\b[a-z]-?$",
+    re.IGNORECASE,
+)
+_MAX_BEFORE = re.compile(
+    r"(?:under|below|beneath|less than|lower than|at most|at the most|no more than|not more than|no faster than|"
+    r"not faster than|nothing over|nothing above|never over|never above|never exceed|not exceed|don'?t exceed|"
+    r"not go over|n'?t go over|not go above|n'?t go above|n'?t go past|not past|max(?:imum)?(?: of)?|"
+    r"cap(?:ped)?(?: it)?(?: at)?|limit(?: it| us| yourself)?(?: to)?|top speed(?: of)?|up to|within|"
+    r"max speed(?: of)?|speed limit(?: of| is)?|limit is|limit of)\s*(?:about|around|roughly)?\s*$",
+    re.IGNORECASE,
+)
+_MIN_BEFORE = re.compile(
+    r"(?:at least|no less than|not less than|no slower than|not slower than|not below|not under|n'?t go below|"
+    r"n'?t go under|n'?t drop below|never below|never under|over|above|more than|faster than|min(?:imum)?(?: of)?|"
+    r"minimum speed(?: of)?)\s*(?:about|around|roughly)?\s*$",
+    re.IGNORECASE,
+)
+_TARGET_BEFORE = re.compile(
+    r"(?:at|to|stick to|stay at|keep(?: it)? at|hold(?: it)?(?: at)?|cruise(?: at)?|do|doing|go|drive(?: at)?|"
+    r"set(?: the)?(?: speed)?(?: to)?|speed(?: to| of)?|around|about|roughly|steady|constant|pace of|sit at|"
+    r"sitting at|stay|keep to|keep|hold|maintain)\s*$",
+    re.IGNORECASE,
+)
+_MAX_AFTER = re.compile(
+    r"\s*(?:max(?:imum)?|tops|at most|or less|or under|or below|or slower|limit|cap)\b", re.IGNORECASE
+)
+_MIN_AFTER = re.compile(r"\s*(?:or more|or faster|or above|or over|minimum|at least|plus)\b", re.IGNORECASE)
+_LIMIT = re.compile(
+    r"\b(?:(?:the |a |our )?(?:posted |legal |speed |signed )limit|(?:the )?limits? on the signs?|speed limits?)\b",
+    re.IGNORECASE,
+)
+_ABOVE_LIMIT = re.compile(
+    r"\b(?:over|above|past|beyond|exceed(?:ing)?|break(?:ing)?|ignore|ignoring)\s+(?:the\s+)?(?:posted\s+|legal\s+|speed\s+)?limit",
+    re.IGNORECASE,
+)
+
+
+@dataclass(frozen=True)
+class SpeedConstraints:
+    """Speeds a command states [km/h]; NaN where it states none.
+
+    Attributes:
+        max_speed_kmh: do not go faster.
+        min_speed_kmh: do not go slower.
+        target_speed_kmh: drive at this speed.
+        keep_to_limit: "keep to the (posted / speed) limit" without a number.
+        spans: the text of each speed read (for the explanation).
+    """
+
+    max_speed_kmh: float = math.nan
+    min_speed_kmh: float = math.nan
+    target_speed_kmh: float = math.nan
+    keep_to_limit: bool = False
+    spans: tuple[str, ...] = ()
+
+    @property
+    def empty(self) -> bool:
+        return not self.keep_to_limit and all(
+            math.isnan(v) for v in (self.max_speed_kmh, self.min_speed_kmh, self.target_speed_kmh)
+        )
+
+    def as_dict(self) -> dict[str, float | bool | None]:
+        def num(v: float) -> float | None:
+            return None if math.isnan(v) else round(v, 2)
+
+        return {
+            "max_speed_kmh": num(self.max_speed_kmh),
+            "min_speed_kmh": num(self.min_speed_kmh),
+            "target_speed_kmh": num(self.target_speed_kmh),
+            "keep_to_limit": self.keep_to_limit,
+        }
+
+    def reference(self, cruise_kmh: float, legal_limit_kmh: float) -> tuple[float, bool]:
+        """The reference speed [km/h] for a car that would cruise at ``cruise_kmh`` on a road whose
+        legal limit is ``legal_limit_kmh``, and whether the wish was capped by that limit.
+
+        The target replaces the cruise speed; the maximum and minimum bound it (a maximum below a
+        minimum: the maximum wins, the slower is the safer); the legal limit caps everything. A bound
+        that binds is driven :data:`TRACKING_MARGIN_KMH` below, so that it holds while the speed
+        controller settles."""
+        v = cruise_kmh if math.isnan(self.target_speed_kmh) else self.target_speed_kmh
+        if not math.isnan(self.min_speed_kmh):
+            v = max(v, self.min_speed_kmh)
+        capped = v > legal_limit_kmh + 1e-9
+        upper = legal_limit_kmh if math.isnan(self.max_speed_kmh) else min(self.max_speed_kmh, legal_limit_kmh)
+        if v >= upper - 1e-9:  # a bound that binds is kept with the tracking margin
+            v = upper - TRACKING_MARGIN_KMH
+        return v, capped
+
+
+def _speed_at(text: str, m: re.Match[str]) -> tuple[float, str] | None:
+    """The number of ``m`` in km/h and its kind ("max", "min", "target"), or None if not a speed."""
+    before, after = text[: m.start()], text[m.end() :]
+    if re.search(r"[\d.:/]$", before) or re.match(r"[\d:]", after):
+        return None  # a part of a longer number, a time or a date
+    unit = _UNIT.match(after)
+    if unit is None and _NOT_SPEED_AFTER.match(after):
+        return None
+    if _NOT_SPEED_BEFORE.search(before):
+        return None
+    value = float(m.group(1))
+    mph = unit is not None and re.match(_MPH, unit.group("unit"), re.IGNORECASE) is not None
+    bare = unit is not None and re.fullmatch(r"(?:kilomet(?:er|re)s?|km|miles?|k)", unit.group("unit").strip(), re.I)
+    # a bare distance unit is a speed only with a speed word after it ("100 k an hour") or before it
+    if (
+        bare
+        and unit is not None
+        and not (re.match(r"\s*(?:an|a|per)\s+hour", after[unit.end() :], re.I) or _context(before))
+    ):
+        return None
+    kmh = value * KMH_PER_MPH if mph else value
+    if not KMH_RANGE[0] <= kmh <= KMH_RANGE[1]:
+        return None
+    rest = after[unit.end() :] if unit is not None else after
+    if _MAX_AFTER.match(rest) or _MAX_BEFORE.search(before):
+        kind = "max"
+    elif _MIN_AFTER.match(rest) or _MIN_BEFORE.search(before):
+        kind = "min"
+    elif unit is not None or _TARGET_BEFORE.search(before):
+        kind = "target"
+    else:
+        return None  # a bare number without a speed word: not read as a speed
+    return kmh, kind
+
+
+def _context(before: str) -> bool:
+    return bool(_MAX_BEFORE.search(before) or _MIN_BEFORE.search(before) or _TARGET_BEFORE.search(before))
+
+
+def parse_constraints(text: str) -> SpeedConstraints:
+    """The speeds ``text`` states (module docstring); the last statement of each kind wins."""
+    found: dict[str, float] = {}
+    spans: list[str] = []
+    for m in re.finditer(_NUM, text):
+        got = _speed_at(text, m)
+        if got is None:
+            continue
+        kmh, kind = got
+        found[kind] = kmh
+        unit = _UNIT.match(text, m.end())
+        spans.append(f"{kind} {text[m.start() : unit.end() if unit else m.end()].strip()}")
+    limit = bool(_LIMIT.search(text)) and not _ABOVE_LIMIT.search(text) and "max" not in found
+    return SpeedConstraints(
+        max_speed_kmh=found.get("max", math.nan),
+        min_speed_kmh=found.get("min", math.nan),
+        target_speed_kmh=found.get("target", math.nan),
+        keep_to_limit=limit,
+        spans=tuple(spans),
+    )
