@@ -305,6 +305,17 @@ class TurnResult:
         }
 
 
+def _classify(interpreter: Any, text: str, current: str) -> Any:
+    """``interpreter``'s reading of ``text``; one that takes the passenger's ``current`` style
+    (:func:`lcpersona.rag.decision.decide`) never escalates from it on an uncertain answer."""
+    import inspect
+
+    batch = getattr(interpreter, "classify_batch", None)
+    if batch is not None and "current" in inspect.signature(batch).parameters:
+        return batch([text], current=current)[0]
+    return interpreter.classify(text)
+
+
 def take_turn(store: ProfileStore, passenger: str, text: str, *, interpreter: Any, recognizer: Any) -> TurnResult:
     """Read ``text`` as a turn of ``passenger`` (request or feedback, :mod:`lcpersona.rag.feedback`),
     interpret a request with ``interpreter`` (any backend with ``classify``), and record it."""
@@ -320,7 +331,7 @@ def take_turn(store: ProfileStore, passenger: str, text: str, *, interpreter: An
     turn = recognizer.recognise(text)
     interpretation = None
     if turn.kind == "request":
-        interpretation = interpreter.classify(text)
+        interpretation = _classify(interpreter, text, store.state(passenger)[0].value)
         if getattr(interpretation, "uncertain", False):  # not a readable driving request: nothing changes
             entry = store.record(passenger, text, "keep", interpretation={**interpretation.as_dict(),
                                                                           "turn": turn.as_dict()})  # fmt: skip

@@ -22,7 +22,10 @@ from lcpersona.errors import RagError
 from lcpersona.intensity import LEVEL_INTENSITY
 from lcpersona.params import Level, Style
 from lcpersona.rag.abstain import SAFE_LEVEL, SAFE_STYLE, check_command, check_text
+from lcpersona.rag.clauses import standing_request, standing_texts
+from lcpersona.rag.constraints import SpeedConstraints, parse_constraints
 from lcpersona.rag.dataset import Command, load_rag_dataset
+from lcpersona.rag.decision import decide
 from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.features import cue_features
 from lcpersona.rag.heads import TwoHeads, cached_heads, model_key
@@ -90,10 +93,16 @@ class Interpretation:
     uncertain: bool = False
     reason: str = ""
     intensity: float = math.nan
+    constraints: SpeedConstraints | None = None
+    reversal: str = ""
 
     def __post_init__(self) -> None:
         if math.isnan(self.intensity):
             object.__setattr__(self, "intensity", LEVEL_INTENSITY[Level.parse(self.level or "L2")])
+        if self.constraints is None:
+            # the speeds the standing request states, on every backend; none from a refused text
+            said = SpeedConstraints() if self.uncertain else parse_constraints(standing_request(self.text).standing)
+            object.__setattr__(self, "constraints", said)
 
     @classmethod
     def abstain(cls, text: str, reason: str, *, backend: str, latency_ms: float = 0.0, **extra: Any) -> Interpretation:
@@ -116,7 +125,10 @@ class Interpretation:
             "backend": self.backend,
             "rationale": self.rationale,
             "latency_ms": round(self.latency_ms, 3),
+            "constraints": self.constraints.as_dict() if self.constraints is not None else None,
         }
+        if self.reversal:
+            out["reversal"] = self.reversal
         if self.fallback_from:
             out["fallback_from"] = self.fallback_from
             out["error"] = self.error
@@ -166,7 +178,9 @@ class EmbeddedClassifier:
         if embedder is None:
             from lcpersona.rag.finetune import tuned_embedder
 
-            embedder = tuned_embedder([c.text for c in self.items], [c.style for c in self.items], seed=random_state)
+            # trained on what is classified: each command's standing request (lcpersona.rag.clauses)
+            embedder = tuned_embedder(standing_texts([c.text for c in self.items]), [c.style for c in self.items],
+                                      seed=random_state)  # fmt: skip
         self.embedder = embedder
         self.k = k
         self.index = RagIndex.load_or_build(self.items, self.embedder, cache_dir)
@@ -187,8 +201,14 @@ class EmbeddedClassifier:
         self._fit(cache_dir)
 
     def _fit(self, cache_dir: str | None) -> None:
-        texts = [c.text for c in self.items]
+        full = [c.text for c in self.items]
+        texts = standing_texts(full)
         y = [c.style for c in self.items]
+        vectors = self.index.vectors
+        changed = [i for i, (a, b) in enumerate(zip(full, texts, strict=True)) if a != b]
+        if changed:  # the heads see the standing request's vector, as at inference
+            vectors = vectors.copy()
+            vectors[changed] = self.embedder.encode([texts[i] for i in changed])
         settings = {"c_embed": C_EMBED, "c_tfidf": C_TFIDF, "embed_weight": EMBED_WEIGHT, "cue_weight": CUE_WEIGHT}
 
         def fit() -> TwoHeads:
@@ -197,7 +217,7 @@ class EmbeddedClassifier:
             heads = TwoHeads(
                 c_embed=C_EMBED, c_tfidf=C_TFIDF, embed_weight=EMBED_WEIGHT, random_state=self.random_state
             )
-            heads.fit(texts, self.index.vectors, y, extra=CUE_WEIGHT * cue_features(texts))
+            heads.fit(texts, vectors, y, extra=CUE_WEIGHT * cue_features(texts))
             # confidences calibrated on held-out folds: the temperature of the grouped cross-validation
             if self.tuned:
                 heads.temperature = self._calibration["temperature"]
@@ -250,21 +270,27 @@ class EmbeddedClassifier:
             out[r] = why
         return out
 
-    def classify_batch(self, texts: Sequence[str]) -> list[Interpretation]:
-        """Interpret many commands at once (one embedding pass, one search)."""
+    def classify_batch(self, texts: Sequence[str], *, current: str | None = None) -> list[Interpretation]:
+        """Interpret many commands at once (one embedding pass, one search). Each is read for its
+        standing request first (:mod:`lcpersona.rag.clauses`: after a reversal, the later clause);
+        the style is the least expected cost (:mod:`lcpersona.rag.decision`), never riskier than
+        the passenger's ``current`` style on an uncertain answer."""
         for i, t in enumerate(texts):
             check_command(t, where=f"command {i + 1}" if len(texts) > 1 else "")
         t0 = time.perf_counter()
-        vec = self.embedder.encode(texts)
-        probs = self.probabilities(texts, vec)
+        clauses = [standing_request(t) for t in texts]
+        scored = [c.standing for c in clauses]
+        vec = self.embedder.encode(scored)
+        probs = self.probabilities(scored, vec)
         scores, ids = self.index.search(vec, self.k)
-        reasons = [check_text(t) for t in texts]
-        domain = self._domain_reasons(texts, vec, scores[:, 0], reasons)
+        reasons = [check_text(t) or ("the request is taken back: " + c.reason if c.withdrawn else "")
+                   for t, c in zip(texts, clauses, strict=True)]  # fmt: skip
+        domain = self._domain_reasons(scored, vec, scores[:, 0], reasons)
         per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
         out = []
         for row, text in enumerate(texts):
             p = probs[row]
-            style = self.classes[int(np.argmax(p))]
+            style = decide(p, self.classes, current=current)
             hits = [(self.items[int(i)], float(s)) for s, i in zip(scores[row], ids[row], strict=True) if i >= 0]
             reason = reasons[row] or domain[row]
             if reason:
@@ -278,25 +304,27 @@ class EmbeddedClassifier:
                 continue
             # the intensity, and its level, from the degree words only: the retrieved examples' level vote scored
             # below always-L2 on the RAG set (leave-one-out 76.7 % against 81.0 %; degree words 90.1 %)
-            x = _wording_intensity(text)
+            x = _wording_intensity(scored[row])
             same = [h for h in hits if h[0].style == style]
             why = (
                 "closest examples: " + "; ".join(f"'{h[0].text}' ({h[0].style})" for h in hits[:2])
                 if hits
                 else "no examples retrieved"
             )
+            rev = clauses[row].reason
             out.append(
                 Interpretation(
                     text=text,
                     style=Style.parse(style).value,
                     level=level_of(x),
                     intensity=x,
-                    confidence=float(p.max()),
-                    rationale=f"{len(same)} of {len(hits)} {why}",
+                    confidence=float(p[self.classes.index(style)]),
+                    rationale=(f"{rev}; " if rev else "") + f"{len(same)} of {len(hits)} {why}",
                     backend=self.backend_id,
                     retrieved=tuple((h[0].text, h[0].style, h[0].level, h[1]) for h in hits),
                     latency_ms=per,
                     probabilities={c: float(v) for c, v in zip(self.classes, p, strict=True)},
+                    reversal=rev,
                 )
             )
         return out

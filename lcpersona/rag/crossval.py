@@ -52,8 +52,12 @@ GROUP_COSINE = 0.8
 N_BINS = 10
 
 
-def paraphrase_groups(vectors: np.ndarray, threshold: float = GROUP_COSINE) -> np.ndarray:
-    """Group id per row: connected components of the graph cosine >= ``threshold``."""
+def paraphrase_groups(
+    vectors: np.ndarray, threshold: float = GROUP_COSINE, keys: Sequence[str] | None = None
+) -> np.ndarray:
+    """Group id per row: connected components of the graph cosine >= ``threshold``; rows with the
+    same ``keys`` entry (the expansions of one template, :func:`~lcpersona.rag.templates.template_key`)
+    are joined as well."""
     n = len(vectors)
     parent = list(range(n))
 
@@ -65,7 +69,12 @@ def paraphrase_groups(vectors: np.ndarray, threshold: float = GROUP_COSINE) -> n
 
     sims = vectors @ vectors.T
     rows, cols = np.nonzero(np.triu(sims >= threshold, k=1))
-    for a, b in zip(rows.tolist(), cols.tolist(), strict=True):
+    pairs = list(zip(rows.tolist(), cols.tolist(), strict=True))
+    if keys is not None:
+        first: dict[str, int] = {}
+        for i, key in enumerate(keys):
+            pairs.append((first.setdefault(key, i), i))
+    for a, b in pairs:
         ra, rb = find(a), find(b)
         if ra != rb:
             parent[max(ra, rb)] = min(ra, rb)
@@ -201,14 +210,18 @@ def grouped_cv(
     (the frozen MiniLM's) define the paraphrase groups and, without ``tune``, are the features;
     with ``tune`` each fold's features come from MiniLM fine-tuned on that fold's training part."""
     from lcpersona.rag.classifier import C_EMBED, C_TFIDF, CUE_WEIGHT, EMBED_WEIGHT
+    from lcpersona.rag.clauses import standing_texts
     from lcpersona.rag.features import cue_features
     from lcpersona.rag.heads import TwoHeads
 
-    texts = np.array([c.text for c in items], dtype=object)
+    # trained and scored on each command's standing request, as the classifier is
+    texts = np.array(standing_texts([c.text for c in items]), dtype=object)
     styles = np.array([c.style for c in items])
     classes = sorted(set(styles.tolist()))
     labels = np.array([classes.index(s) for s in styles])
-    groups = paraphrase_groups(vectors)
+    from lcpersona.rag.templates import template_key
+
+    groups = paraphrase_groups(vectors, keys=[template_key(c.id) for c in items])
     fold = group_folds(groups, folds)
     cues = CUE_WEIGHT * cue_features(list(texts))
     probs = np.zeros((len(items), len(classes)))
@@ -233,7 +246,8 @@ def grouped_cv(
 
 def calibration_key(items: Sequence[Command]) -> dict[str, str]:
     """What the fine-tuned classifier's calibration depends on: the RAG commands and labels, the
-    code of the cues, the heads and the tuning, and the heads' settings."""
+    code of the cues (with their negation scopes and stated speeds), the heads and the tuning, and the
+    heads' settings."""
     from importlib import resources
 
     from lcpersona.rag.classifier import C_EMBED, C_TFIDF, CUE_WEIGHT, EMBED_WEIGHT
@@ -241,7 +255,7 @@ def calibration_key(items: Sequence[Command]) -> dict[str, str]:
     from lcpersona.rag.finetune import RECIPE, SETTINGS
 
     code = hashlib.sha256()
-    for module in ("features.py", "heads.py"):
+    for module in ("features.py", "negation.py", "constraints.py", "clauses.py", "heads.py"):
         code.update((resources.files("lcpersona") / "rag" / module).read_bytes())
     code.update(repr((C_EMBED, C_TFIDF, CUE_WEIGHT, EMBED_WEIGHT, RECIPE, sorted(SETTINGS.items()))).encode())
     return {"data": dataset_hash(items), "code": code.hexdigest()[:16]}

@@ -13,6 +13,7 @@ import pandas as pd
 from lcpersona.files import atomic_write_text, prepare_output_dir
 from lcpersona.rag.classifier import Interpretation
 from lcpersona.rag.dataset import Command
+from lcpersona.rag.decision import is_risky_error
 
 __all__ = ["STYLES", "EvalRow", "evaluate_set", "format_table", "macro_f1", "write_results"]
 
@@ -35,6 +36,17 @@ class EvalRow:
     latency_ms: float
     levels: dict[str, float] = field(default_factory=dict)
     uncertain: int = 0
+    #: non-aggressive commands answered aggressive (:func:`lcpersona.rag.decision.is_risky_error`)
+    risky_errors: int = 0
+    #: how many of the set are non-aggressive (the denominator of the risky-error rate)
+    non_aggressive: int = 0
+    #: accuracy [%] and n per family, where the set's commands carry one
+    families: dict[str, dict[str, float]] = field(default_factory=dict)
+
+    @property
+    def risky_rate(self) -> float:
+        """Risky errors as a share of the non-aggressive commands [%]."""
+        return 100.0 * self.risky_errors / self.non_aggressive if self.non_aggressive else float("nan")
 
 
 def evaluate_set(
@@ -57,6 +69,10 @@ def evaluate_set(
     with_level = [(c, r) for c, r in zip(items, res, strict=True) if c.level]
     lvl = 100.0 * float(np.mean([r.level == c.level for c, r in with_level])) if with_level else float("nan")
     truth_l = [c.level for c, _ in with_level]
+    families: dict[str, dict[str, float]] = {}
+    for fam in sorted({c.family for c in items if c.family}):
+        hit = [t == p for c, t, p in zip(items, truth, pred, strict=True) if c.family == fam]
+        families[fam] = {"n": len(hit), "accuracy": 100.0 * float(np.mean(hit))}
     levels = {
         "n": len(with_level),
         "accuracy": lvl,
@@ -69,6 +85,8 @@ def evaluate_set(
         accuracy=100.0 * float(np.mean([t == p for t, p in zip(truth, pred, strict=True)])),
         level_accuracy=lvl, confusion=conf, fallbacks=sum(1 for r in res if r.fallback_from), latency_ms=wall,
         levels=levels, uncertain=sum(1 for r in res if getattr(r, "uncertain", False)),
+        risky_errors=sum(is_risky_error(t, p) for t, p in zip(truth, pred, strict=True)),
+        non_aggressive=sum(t != "aggressive" for t in truth), families=families,
     )  # fmt: skip
 
 
@@ -90,8 +108,11 @@ def format_table(rows: Sequence[EvalRow]) -> str:
     embedded backend's own rows apart (Set | Zero-shot | Retrieval | Supervised): its supervised
     classifier is not the paper's RAG experiment."""
     cells: dict[tuple[str, str], dict[str, float]] = {}
+    risky: dict[tuple[str, str], str] = {}
     for r in rows:
         cells.setdefault((r.set, r.backend), {})[r.mode] = r.accuracy
+        if r.mode in ("supervised", "rag") or (r.set, r.backend) not in risky:
+            risky[(r.set, r.backend)] = f"{r.risky_errors}/{r.non_aggressive} ({r.risky_rate:.1f}%)"
 
     def pct(v: float | None) -> str:
         return f"{v:.1f}%" if v is not None else "-"
@@ -99,20 +120,27 @@ def format_table(rows: Sequence[EvalRow]) -> str:
     lines: list[str] = []
     llm = {k: m for k, m in cells.items() if k[1] != "embedded"}
     if llm:
-        lines.append(f"{'Set':<10} {'Backend':<44} {'Zero-shot':>9} {'RAG':>7} {'Gain':>6}")
+        lines.append(f"{'Set':<12} {'Backend':<44} {'Zero-shot':>9} {'RAG':>7} {'Gain':>6}  risky errors")
         for (s, b), m in llm.items():
             zs, rag = m.get("zero-shot"), m.get("rag")
             gain = f"{rag - zs:+.1f}" if zs is not None and rag is not None else ""
-            lines.append(f"{s:<10} {b[:44]:<44} {pct(zs):>9} {pct(rag):>7} {gain:>6}")
+            lines.append(f"{s:<12} {b[:44]:<44} {pct(zs):>9} {pct(rag):>7} {gain:>6}  {risky[(s, b)]}")
     emb = {k: m for k, m in cells.items() if k[1] == "embedded"}
     if emb:
         if lines:
             lines.append("")
-        lines.append(f"{'Set':<10} {'embedded: zero-shot':>19} {'retrieval vote':>15} {'supervised':>11}")
-        for (s, _), m in emb.items():
+        lines.append(f"{'Set':<12} {'embedded: zero-shot':>19} {'retrieval vote':>15} {'supervised':>11}  risky errors")
+        for (s, b), m in emb.items():
             lines.append(
-                f"{s:<10} {pct(m.get('zero-shot')):>19} {pct(m.get('retrieval')):>15} {pct(m.get('supervised')):>11}"
+                f"{s:<12} {pct(m.get('zero-shot')):>19} {pct(m.get('retrieval')):>15} {pct(m.get('supervised')):>11}"
+                f"  {risky[(s, b)]}"
             )
+    fams = [r for r in rows if r.families]
+    if fams:
+        lines.append("")
+        for r in fams:
+            per = ", ".join(f"{k} {v['accuracy']:.1f}% ({v['n']:.0f})" for k, v in r.families.items())
+            lines.append(f"{r.set} {r.mode} by family: {per}")
     return "\n".join(lines)
 
 
@@ -132,6 +160,9 @@ def write_results(rows: Sequence[EvalRow], out: str | Path) -> Path:
                 "always_L2_accuracy": round(r.levels.get("always_L2_accuracy", float("nan")), 2),
                 "always_L2_macro_f1": round(r.levels.get("always_L2_macro_f1", float("nan")), 3),
                 "uncertain": r.uncertain,
+                "risky_errors": r.risky_errors,
+                "risky_rate": round(r.risky_rate, 2),
+                "families": "; ".join(f"{k} {v['accuracy']:.1f}% of {v['n']:.0f}" for k, v in r.families.items()),
                 "fallbacks": r.fallbacks,
                 "latency_ms": round(r.latency_ms, 2),
             }
