@@ -334,6 +334,15 @@ def drive(
         traffic = CommonRoadTraffic(scene, config.vehicle_params)
     else:
         sc = load_scenario(scenario) if scenario else DEFAULT_SCENARIO
+    speed_request: dict[str, Any] | None = None
+    said = interpretation.constraints if interpretation is not None else None
+    if said is not None and not said.empty:
+        # a speed the passenger stated sets the ego's reference speed, capped at the legal limit
+        from lcpersona.sim.scenario import KMH
+
+        v, capped = said.reference(sc.ego.cruise / KMH, sc.speed_limit / KMH)
+        sc = sc.with_reference_speed(v)
+        speed_request = {**said.as_dict(), "reference_kmh": round(v, 2), "capped_at_limit": capped}
     out_dir = prepare_output_dir(out, what="output folder") if out else None
     result = simulate(p, sc, config, traffic=traffic)
     rep = evaluate(result)
@@ -357,6 +366,7 @@ def drive(
         "tracking": {k: round(v, 5) for k, v in rep.tracking.items()},
         "safety": rep.safety.as_dict() if rep.safety is not None else None,
         "interpretation": interpretation.as_dict(explain=True) if interpretation else None,
+        "speed_request": speed_request,
         "passenger": passenger_info,
         "wall_s": round(result.wall_time, 3),
         "qp_s": round(result.qp_time, 3),
@@ -410,6 +420,11 @@ def drive(
         )
         if interpretation.fallback_from:
             typer.echo(f"  (fell back from {interpretation.fallback_from}: {interpretation.error})")
+    if speed_request is not None:
+        typer.echo(
+            f"  stated speed: reference {speed_request['reference_kmh']:g} km/h"
+            + (" (capped at the legal limit)" if speed_request["capped_at_limit"] else "")
+        )
     typer.echo(f"{st.value} {label} on '{sc.name}': {verdict}")
     if "commonroad" in data:
         cr: dict[str, Any] = data["commonroad"]  # type: ignore[assignment]
@@ -1005,7 +1020,7 @@ def eval(
         typer.Option(help="Comma-separated; auto: zero-shot,retrieval,supervised (embedded) or zero-shot,rag (LLM)."),
     ] = "auto",
     sets: Annotated[
-        str, typer.Option(help="Comma-separated: explicit,mixed,implicit,holdout,independent.")
+        str, typer.Option(help="Comma-separated: explicit,mixed,implicit,holdout,independent,independent2.")
     ] = "explicit,mixed,implicit",
     limit: Annotated[int | None, typer.Option(min=1, help="Only the first N commands of each set.")] = None,
     out: Annotated[str, typer.Option(help="Folder for eval.csv and the confusion matrices.")] = "eval-out",
@@ -1018,7 +1033,7 @@ def eval(
     """Accuracy on the evaluation sets, zero-shot vs RAG, like the paper's accuracy table."""
     from lcpersona.errors import RagError
     from lcpersona.files import prepare_output_dir
-    from lcpersona.rag.dataset import EVAL_SETS, HOLDOUT, INDEPENDENT, load_eval_set
+    from lcpersona.rag.dataset import ALL_SETS, load_eval_set
     from lcpersona.rag.evaluate import evaluate_set, format_table, write_results
 
     if feedback:
@@ -1048,7 +1063,7 @@ def eval(
         raise RagError(f"--modes {modes!r} names no mode; allowed: {', '.join(allowed)}.")
     mode_list = [_mode(backend, m) for m in mode_list]
     if not set_list:
-        raise RagError(f"--sets {sets!r} names no set; allowed: {', '.join((*EVAL_SETS, HOLDOUT, INDEPENDENT))}.")
+        raise RagError(f"--sets {sets!r} names no set; allowed: {', '.join(ALL_SETS)}.")
     prepare_output_dir(out, what="evaluation output folder")
     for mode in mode_list:
         clf = _interpreter(backend, mode, model, base_url, 3, False, timeout)
@@ -1066,7 +1081,10 @@ def eval(
                                 "level_macro_f1": round(r.levels["macro_f1"], 3),
                                 "always_L2_accuracy": round(r.levels["always_L2_accuracy"], 2),
                                 "always_L2_macro_f1": round(r.levels["always_L2_macro_f1"], 3),
-                                "uncertain": r.uncertain}
+                                "uncertain": r.uncertain, "risky_errors": r.risky_errors,
+                                "risky_rate": round(r.risky_rate, 2),
+                                "families": {k: {"n": int(v["n"]), "accuracy": round(v["accuracy"], 2)}
+                                             for k, v in r.families.items()}}
                                for r in rows]))  # fmt: skip
         return
     typer.echo(format_table(rows))

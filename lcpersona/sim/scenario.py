@@ -126,6 +126,21 @@ class Scenario:
     def from_mapping(cls, data: Any, *, source: str = "<memory>") -> Scenario:
         return _parse(data, source)
 
+    def with_reference_speed(self, kmh: float) -> Scenario:
+        """This scenario with the ego cruising at ``kmh`` [km/h] (a speed the passenger stated,
+        :meth:`lcpersona.rag.constraints.SpeedConstraints.reference`, already capped at the legal
+        limit): the cruise speed becomes ``kmh`` and the start speed is no higher, so that a stated
+        maximum holds from the first step; a faster reference is reached by the planner."""
+        from dataclasses import replace
+
+        if not (10.0 <= kmh <= self.speed_limit / KMH + 1e-6):
+            raise ScenarioError(
+                f"{self.source}: a reference speed must be in [10, {self.speed_limit / KMH:g}] km/h "
+                f"(the legal limit). Got {kmh:g} instead."
+            )
+        v = kmh * KMH
+        return replace(self, ego=replace(self.ego, cruise=v, speed=min(self.ego.speed, v)))
+
 
 def _err(source: str, field_name: str, what: str, got: Any) -> ScenarioError:
     return ScenarioError(f"{source}: '{field_name}' must be {what}. Got {shown(got)} instead.")

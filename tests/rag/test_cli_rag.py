@@ -134,13 +134,31 @@ def test_drive_with_a_command(env: dict[str, str]) -> None:
     assert fast["style"] == "aggressive" and fast["summary"]["T_lc_mean"] < out["summary"]["T_lc_mean"]
 
 
+def test_drive_keeps_a_stated_maximum_speed(env: dict[str, str], tmp_path: Path) -> None:
+    # the shipped scenario starts the ego at 126 km/h under a 130 km/h limit
+    res = runner.invoke(app, ["drive", "--command", "keep it under 100", "--json", "--out", str(tmp_path)], env=env)
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output.strip().splitlines()[-1])
+    assert out["interpretation"]["constraints"]["max_speed_kmh"] == 100.0
+    assert out["speed_request"]["reference_kmh"] < 100.0 and not out["speed_request"]["capped_at_limit"]
+    import pandas as pd
+
+    v_kmh = 3.6 * pd.read_csv(tmp_path / "trace.csv")["v"]
+    assert v_kmh.max() <= 100.0 and len(out["lane_changes"]) >= 2
+    assert not (out["safety"]["collision"] or out["safety"]["offroad"] or out["safety"]["loss_of_control"])
+    # a wish above the legal limit is reported as capped and never driven
+    fast = runner.invoke(app, ["drive", "--command", "do 160 km/h", "--json"], env=env)
+    got = json.loads(fast.output.strip().splitlines()[-1])["speed_request"]
+    assert got["capped_at_limit"] and got["reference_kmh"] < 130.0
+
+
 def test_eval_text_keeps_the_embedded_rows_apart_from_the_papers_layout() -> None:
     from lcpersona.rag.evaluate import EvalRow, format_table
 
     def row(s: str, b: str, m: str, acc: float) -> EvalRow:
         import pandas as pd
 
-        return EvalRow(s, b, m, 80, acc, float("nan"), pd.DataFrame(), 0, 1.0)
+        return EvalRow(s, b, m, 80, acc, float("nan"), pd.DataFrame(), 0, 1.0, risky_errors=2, non_aggressive=53)
 
     text = format_table(
         [row("implicit", "embedded", "zero-shot", 61.3), row("implicit", "embedded", "retrieval", 87.5),
@@ -148,10 +166,11 @@ def test_eval_text_keeps_the_embedded_rows_apart_from_the_papers_layout() -> Non
          row("implicit", "openai:m", "rag", 80.0)]
     )  # fmt: skip
     lines = text.splitlines()
-    assert lines[0].split() == ["Set", "Backend", "Zero-shot", "RAG", "Gain"]
-    assert lines[1].split() == ["implicit", "openai:m", "70.0%", "80.0%", "+10.0"]
-    assert lines[3].split() == ["Set", "embedded:", "zero-shot", "retrieval", "vote", "supervised"]
-    assert lines[4].split() == ["implicit", "61.3%", "87.5%", "96.2%"]
+    # each row ends with the risky errors: non-aggressive commands answered aggressive
+    assert lines[0].split() == ["Set", "Backend", "Zero-shot", "RAG", "Gain", "risky", "errors"]
+    assert lines[1].split() == ["implicit", "openai:m", "70.0%", "80.0%", "+10.0", "2/53", "(3.8%)"]
+    assert lines[3].split() == ["Set", "embedded:", "zero-shot", "retrieval", "vote", "supervised", "risky", "errors"]
+    assert lines[4].split() == ["implicit", "61.3%", "87.5%", "96.2%", "2/53", "(3.8%)"]
 
 
 def test_levels_against_the_always_L2_baseline(env: dict[str, str], tmp_path: Path) -> None:
