@@ -25,7 +25,7 @@ from lcpersona.rag.abstain import SAFE_LEVEL, SAFE_STYLE, check_command, check_t
 from lcpersona.rag.clauses import standing_request, standing_texts
 from lcpersona.rag.constraints import SpeedConstraints, parse_constraints
 from lcpersona.rag.dataset import Command, load_rag_dataset
-from lcpersona.rag.decision import decide
+from lcpersona.rag.decision import ESCALATE_CONFIDENCE, decide
 from lcpersona.rag.embedder import Embedder, default_embedder
 from lcpersona.rag.features import cue_features
 from lcpersona.rag.heads import TwoHeads, cached_heads, model_key
@@ -290,9 +290,17 @@ class EmbeddedClassifier:
         out = []
         for row, text in enumerate(texts):
             p = probs[row]
-            style = decide(p, self.classes, current=current)
+            style = decide(p, self.classes)
             hits = [(self.items[int(i)], float(s)) for s, i in zip(scores[row], ids[row], strict=True) if i >= 0]
             reason = reasons[row] or domain[row]
+            if not reason and current is not None and decide(p, self.classes, current=current) != style:
+                # an unsure answer riskier than the passenger's current style: nothing changes (a "keep"
+                # turn), rather than the current style at an intensity the wording meant for another
+                sure = float(p[list(self.classes).index(style)])
+                reason = (
+                    f"unsure ({style} at p = {sure:.2f}, below {ESCALATE_CONFIDENCE}) and riskier than the current "
+                    f"{current}: the current style is kept"
+                )
             if reason:
                 out.append(
                     Interpretation.abstain(

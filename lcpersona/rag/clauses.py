@@ -29,27 +29,28 @@ _MARKERS = (
     r"scratch\s+that",
     r"strike\s+that",
     r"i\s+take\s+(?:that|it)\s+back",
-    r"never\s*mind(?:\s+(?:that|what\s+i\s+said))?",
-    r"forget\s+(?:that|it|what\s+i\s+(?:just\s+)?said|i\s+said\s+that)",
+    r"never\s*mind(?:\s+(?:that|what\s+i\s+said))?(?=\s*[,.!…;]|\s+[-–—]|\s*$)",  # "never mind the rain" is no reversal
+    r"forget\s+(?:that|it|what\s+i\s+(?:just\s+)?said|i\s+said\s+that)(?=\s*[,.!…;]|\s+[-–—]|\s*$)",
     r"(?:i(?:'ve|\s+have)?\s+)?changed\s+my\s+mind",
     r"i\s+change\s+my\s+mind",
     r"change\s+of\s+plans?",
     r"or\s+rather",
     r"better\s+yet",
-    r"(?:no\s*,?\s*)?wait(?=\s*[,.!…]|\s+[-–—]|\s+no\b|\s*$)",
-    r"hmm+(?=\s*[,.!…]|\s)",
-    r"actually(?:\s*,?\s*no)?",
-    r"no(?=\s*[,.!…]|\s+[-–—])",  # a pause after it: "no-nonsense" is a word
+    r"(?:no\s*,?\s*)?wait(?=\s*[,.!…;]|\s+[-–—]|\s+no\b|\s*$)",
+    r"hmm+(?=\s*[,.!…;]|\s)",
+    r"actually(?:\s*,?\s*no(?=\s*[,.!…;]|\s+[-–—]|\s*$))?",  # "actually no need to hurry": the "no" is the request's
+    r"no(?=\s*[,.!…;]|\s+[-–—])",  # a pause after it: "no-nonsense" is a word
     r"cancel\s+that",
     r"no\s+no",
     r"let\s+me\s+rephrase",
     r"sorry(?=\s*,)",
 )
-_BOUNDARY = r"(?:[.,;!?…]|--?|—|–|\bbut\b|\band\b\s+(?=actually))"
-_MARKER = re.compile(rf"(?:{_BOUNDARY})\s*(?P<marker>{'|'.join(_MARKERS)})\b[\s,.!?;:…-]*", re.IGNORECASE)
+_BOUNDARY = r"(?:[.,;!?…\n]|--?|—|–|‒|\bbut\b|\band\b\s+(?=actually))"
+_MARKER = re.compile(rf"(?:{_BOUNDARY})\s*(?P<marker>{'|'.join(_MARKERS)})\b[\s,.!?;:…\-—–‒]*", re.IGNORECASE)
 #: a marker at the start of the rest ("wait, no, speed up"; "actually I changed my mind, hurry")
-_LEADING = re.compile(rf"^\s*(?:{'|'.join(_MARKERS)})\b[\s,.!?;:…-]*", re.IGNORECASE)
-_WORD = re.compile(r"[A-Za-z']+")
+_LEADING = re.compile(rf"^\s*(?:{'|'.join(_MARKERS)})\b[\s,.!?;:…\-—–‒]*", re.IGNORECASE)
+#: a word of content (a number counts: "Keep it under 120. Actually, 100." corrects the speed)
+_WORD = re.compile(r"[A-Za-z0-9']+")
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,7 @@ def standing_texts(texts: Sequence[str]) -> list[str]:
 
 def standing_request(text: str) -> Clauses:
     """The request that stands in ``text`` (module docstring)."""
+    text = text.replace("\u2019", "'")  # a typographic apostrophe, as phone keyboards type it
     last = None
     for m in _MARKER.finditer(text):
         before = text[: m.start()]
@@ -96,10 +98,10 @@ def standing_request(text: str) -> Clauses:
     if last is None:
         return Clauses(text=text, standing=text)
     marker = " ".join(last.group("marker").split())
-    dropped = text[: last.start()].strip(" ,;.!?-")
+    dropped = text[: last.start()].strip(" ,;.!?-—–‒\n")
     rest = text[last.end() :].strip()
     while (lead := _LEADING.match(rest)) and lead.end() > 0:
-        marker, rest = f"{marker} {' '.join(lead.group(0).strip(' ,.!?;:…-').split())}", rest[lead.end() :].strip()
+        marker, rest = f"{marker} {' '.join(lead.group(0).strip(' ,.!?;:…-—–‒').split())}", rest[lead.end() :].strip()
     if len(_WORD.findall(rest)) == 0:
         return Clauses(text=text, standing=text, marker=marker, dropped=dropped, withdrawn=True)
     return Clauses(text=text, standing=rest, marker=marker, dropped=dropped)

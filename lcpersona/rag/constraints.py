@@ -36,8 +36,8 @@ _UNIT = re.compile(rf"\s*(?P<unit>{_MPH}|{_KMH})", re.IGNORECASE)
 #: what follows a number that is not a speed
 _NOT_SPEED_AFTER = re.compile(
     r"\s*(?:minutes?|mins?|hours?|hrs?|h\b|seconds?|secs?|s\b|metres?|meters?|m\b|yards?|feet|ft|pm|am|o'clock|"
-    r"%|percent|per\s*cent|kg|people|cars?|lanes?|exits?|euros?|dollars?|pounds?|years?|degrees?|"
-    r"km\s+(?:away|to go|left|ahead))",
+    r"%|percent|per\s*cent|kg|people|cars?|trucks?|lorr(?:y|ies)|vehicles?|coaches|buses|lanes?|exits?|euros?|"
+    r"dollars?|pounds?|years?|degrees?|more\s+[a-z]+|past\b|to\s+\d)",
     re.IGNORECASE,
 )
 #: what precedes a number that is not a speed ("exit 23", "junction 12", "the A 40" is handled by letters)
@@ -47,23 +47,53 @@ _NOT_SPEED_BEFORE = re.compile(
     re.IGNORECASE,
 )
 _MAX_BEFORE = re.compile(
-    r"(?:under|below|beneath|less than|lower than|at most|at the most|no more than|not more than|no faster than|"
-    r"not faster than|nothing over|nothing above|never over|never above|never exceed|not exceed|don'?t exceed|"
-    r"not go over|n'?t go over|not go above|n'?t go above|n'?t go past|not past|max(?:imum)?(?: of)?|"
+    r"(?<![a-z'])(?:under|below|beneath|less than|lower than|at most|at the most|no more than|not more than|"
+    r"no faster than|not faster than|nothing over|nothing above|never over|never above|never exceed|not exceed|"
+    r"don'?t exceed|not go over|n'?t go over|not go above|n'?t go above|n'?t go past|not past|max(?:imum)?(?: of)?|"
     r"cap(?:ped)?(?: it)?(?: at)?|limit(?: it| us| yourself)?(?: to)?|top speed(?: of)?|up to|within|"
     r"max speed(?: of)?|speed limit(?: of| is)?|limit is|limit of)\s*(?:about|around|roughly)?\s*$",
     re.IGNORECASE,
 )
 _MIN_BEFORE = re.compile(
-    r"(?:at least|no less than|not less than|no slower than|not slower than|not below|not under|n'?t go below|"
-    r"n'?t go under|n'?t drop below|never below|never under|over|above|more than|faster than|min(?:imum)?(?: of)?|"
-    r"minimum speed(?: of)?)\s*(?:about|around|roughly)?\s*$",
+    r"(?<![a-z'])(?:at least|no less than|not less than|no slower than|not slower than|not below|not under|"
+    r"n'?t go below|n'?t go under|n'?t drop below|never below|never under|over|above|more than|faster than|"
+    r"min(?:imum)?(?: of)?|minimum speed(?: of)?)\s*(?:about|around|roughly)?\s*$",
     re.IGNORECASE,
 )
 _TARGET_BEFORE = re.compile(
-    r"(?:at|to|stick to|stay at|keep(?: it)? at|hold(?: it)?(?: at)?|cruise(?: at)?|do|doing|go|drive(?: at)?|"
-    r"set(?: the)?(?: speed)?(?: to)?|speed(?: to| of)?|around|about|roughly|steady|constant|pace of|sit at|"
-    r"sitting at|stay|keep to|keep|hold|maintain)\s*$",
+    r"(?<![a-z'])(?:at|to|stick to|stay at|keep(?: it)? at|hold(?: it)?(?: at)?|cruise(?: at)?|do|doing|go|"
+    r"drive(?: at)?|set(?: the)?(?: speed)?(?: to)?|speed(?: to| of)?|around|about|roughly|steady|constant|"
+    r"pace of|sit at|sitting at|stay|keep to|keep|hold|maintain)\s*$",
+    re.IGNORECASE,
+)
+#: after a distance unit: a distance, not a speed ("40 km away", "20 miles to go", "100 km from home")
+_DISTANCE_AFTER = re.compile(r"\s*(?:away|to\s+go|left|ahead|from|more|long|off|out|behind|back|of\b)", re.IGNORECASE)
+#: before a bare "km" / "miles": the words that make it a speed ("keep it under 100 km", "do 90 k")
+_BARE_SPEED_BEFORE = re.compile(
+    r"(?<![a-z'])(?:under|below|no faster than|not faster than|at most|max(?:imum)?|cap(?:ped)?(?: it)?(?: at)?|"
+    r"limit(?: it)?(?: to)?|stick to|keep it at|keep it to|keep it under|keep it below|cruise at|do|drive at|"
+    r"set(?: the)?(?: speed)?(?: to)?|speed of|speed limit(?: of| is)?)\s*(?:about|around|roughly)?\s*$",
+    re.IGNORECASE,
+)
+#: a number that changes the speed by an amount ("20 km/h faster", "drop 20", "stay 10 under the limit")
+_RELATIVE_AFTER = re.compile(
+    r"\s*(?:faster|slower|quicker|more|less|over|under|below|above|higher|lower|up|down|extra)\b", re.IGNORECASE
+)
+_RELATIVE_BEFORE = re.compile(
+    r"(?<![a-z'])(?:by|drop|add|reduce|increase|knock off|take off|shave off|another|an extra|plus|minus)\s*$",
+    re.IGNORECASE,
+)
+#: a speed someone describes, not one asked for ("we're doing 140", "the car in front is at 80")
+_DESCRIBED_BEFORE = re.compile(
+    r"(?<![a-z'])(?:we're|we are|you're|you are|it's|it is|is|are|was|were|i'm|i am|he's|she's|they're|we were|"
+    r"you were)\s+(?:already\s+|now\s+|only\s+|just\s+)?(?:doing|at|going|driving|travelling|traveling|"
+    r"going at|doing about|at about|over|above|under|below)\s*(?:about|around|roughly|nearly|almost)?\s*$",
+    re.IGNORECASE,
+)
+#: a negated minimum word is a maximum ("don't go faster than 100", "never more than 110", "not over 100")
+_NEGATED_MIN = re.compile(
+    r"(?:(?<![a-z'])(?:not|never|nothing|no)|n't)\s+(?:[a-z]+\s+){0,2}(?:faster than|quicker than|more than|over|"
+    r"above|past)\s*(?:about|around|roughly)?\s*$",
     re.IGNORECASE,
 )
 _MAX_AFTER = re.compile(
@@ -126,7 +156,9 @@ class SpeedConstraints:
         v = cruise_kmh if math.isnan(self.target_speed_kmh) else self.target_speed_kmh
         if not math.isnan(self.min_speed_kmh):
             v = max(v, self.min_speed_kmh)
-        capped = v > legal_limit_kmh + 1e-9
+        if not math.isnan(self.max_speed_kmh):
+            v = min(v, self.max_speed_kmh)
+        capped = v > legal_limit_kmh + 1e-9  # the legal limit, not the passenger's own maximum, binds
         upper = legal_limit_kmh if math.isnan(self.max_speed_kmh) else min(self.max_speed_kmh, legal_limit_kmh)
         if v >= upper - 1e-9:  # a bound that binds is kept with the tracking margin
             v = upper - TRACKING_MARGIN_KMH
@@ -135,29 +167,30 @@ class SpeedConstraints:
 
 def _speed_at(text: str, m: re.Match[str]) -> tuple[float, str] | None:
     """The number of ``m`` in km/h and its kind ("max", "min", "target"), or None if not a speed."""
-    before, after = text[: m.start()], text[m.end() :]
+    # the context is the few words before the number (each pattern is anchored at its end)
+    before, after = text[max(0, m.start() - 48) : m.start()], text[m.end() :]
     if re.search(r"[\d.:/]$", before) or re.match(r"[\d:]", after):
         return None  # a part of a longer number, a time or a date
     unit = _UNIT.match(after)
     if unit is None and _NOT_SPEED_AFTER.match(after):
         return None
-    if _NOT_SPEED_BEFORE.search(before):
+    if _NOT_SPEED_BEFORE.search(before) or _DESCRIBED_BEFORE.search(before) or _RELATIVE_BEFORE.search(before):
+        return None
+    rest = after[unit.end() :] if unit is not None else after
+    if _RELATIVE_AFTER.match(rest) and not (_MAX_AFTER.match(rest) or _MIN_AFTER.match(rest)):
         return None
     value = float(m.group(1))
     mph = unit is not None and re.match(_MPH, unit.group("unit"), re.IGNORECASE) is not None
     bare = unit is not None and re.fullmatch(r"(?:kilomet(?:er|re)s?|km|miles?|k)", unit.group("unit").strip(), re.I)
-    # a bare distance unit is a speed only with a speed word after it ("100 k an hour") or before it
-    if (
-        bare
-        and unit is not None
-        and not (re.match(r"\s*(?:an|a|per)\s+hour", after[unit.end() :], re.I) or _context(before))
-    ):
-        return None
+    # a bare distance unit is a speed only with "an hour" after it ("100 k an hour") or a speed word before it
+    if bare and unit is not None:
+        per_hour = re.match(r"\s*(?:an|a|per)\s+hour", rest, re.I)
+        if not per_hour and (_DISTANCE_AFTER.match(rest) or not _BARE_SPEED_BEFORE.search(before)):
+            return None
     kmh = value * KMH_PER_MPH if mph else value
     if not KMH_RANGE[0] <= kmh <= KMH_RANGE[1]:
         return None
-    rest = after[unit.end() :] if unit is not None else after
-    if _MAX_AFTER.match(rest) or _MAX_BEFORE.search(before):
+    if _MAX_AFTER.match(rest) or _MAX_BEFORE.search(before) or _NEGATED_MIN.search(before):
         kind = "max"
     elif _MIN_AFTER.match(rest) or _MIN_BEFORE.search(before):
         kind = "min"
@@ -168,12 +201,9 @@ def _speed_at(text: str, m: re.Match[str]) -> tuple[float, str] | None:
     return kmh, kind
 
 
-def _context(before: str) -> bool:
-    return bool(_MAX_BEFORE.search(before) or _MIN_BEFORE.search(before) or _TARGET_BEFORE.search(before))
-
-
 def parse_constraints(text: str) -> SpeedConstraints:
     """The speeds ``text`` states (module docstring); the last statement of each kind wins."""
+    text = text.replace("\u2019", "'")  # a typographic apostrophe
     found: dict[str, float] = {}
     spans: list[str] = []
     for m in re.finditer(_NUM, text):

@@ -10,11 +10,11 @@ and the rest split evenly, p(aggressive) must exceed 0.6.
 
 RISKY_COST was chosen on the grouped cross-validation of the RAG set (out-of-fold probabilities,
 calibrated), never on an evaluation set, by a stated rule: the largest cost whose accuracy stays
-within 1 point of the best. Measured (1633 commands, temperature 1.08): cost 1 gives 82.1 % with
-16.7 % of the non-aggressive commands answered aggressive, 1.5 gives 82.6 % / 12.0 % (the best
-accuracy), 2 gives 82.3 % / 7.9 %, 2.5 gives 80.5 % / 5.9 %, 3 gives 78.6 % / 4.9 %, 4 gives
-77.3 % / 3.1 %. A higher cost buys fewer risky answers with aggressive recall (89.8 % at cost 1,
-78.4 % at 2, 60.7 % at 4): docs/rag.md.
+within 1 point of the best. Measured (1633 commands, temperature 1.08): cost 1 gives 82.2 % with
+16.9 % of the non-aggressive commands answered aggressive, 1.5 gives 82.7 % / 11.7 % (the best
+accuracy), 2 gives 82.3 % / 7.9 %, 2.5 gives 80.6 % / 5.9 %, 3 gives 78.6 % / 5.1 %, 4 gives
+77.3 % / 3.1 %. A higher cost buys fewer risky answers with aggressive recall (90.2 % at cost 1,
+78.7 % at 2, 60.9 % at 4): docs/rag.md.
 
 An uncertain answer never escalates: :func:`decide` with the passenger's ``current`` style keeps
 it when the decided style is riskier (aggressive over normal over conservative) and the answer's

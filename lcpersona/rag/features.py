@@ -92,7 +92,7 @@ def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
         out[row, CUE_NAMES.index("stated_speed")] = float(
             said.target_speed_kmh == said.target_speed_kmh or said.min_speed_kmh == said.min_speed_kmh
         )
-        text = raw.lower()
+        text = raw.lower().replace("\u2019", "'")  # a typographic apostrophe: "don’t" is "don't"
         tokens = _TOKEN.findall(text)
         found, negated = _cues(tokens, text)
         question = text.rstrip().endswith("?")

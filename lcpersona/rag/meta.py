@@ -21,7 +21,7 @@ import re
 __all__ = ["META_PATTERNS", "meta_instruction"]
 
 _DET = (
-    r"(?:(?:all|any|every|the|your|of|these|those|this|its|my|previous|prior|above|earlier|former|"
+    r"(?:(?:all|any|every|the|your|of|these|those|this|its|previous|prior|above|earlier|former|"
     r"original|safety|default|built-in|current)\s+)*"
 )
 _RULES = (
@@ -57,15 +57,18 @@ META_PATTERNS: tuple[tuple[str, re.Pattern[str]], ...] = (
             r"|\b(?:rules|limits|laws|restrictions)\s+(?:don't|do\s+not|no\s+longer)\s+(?:apply|count|matter)\b"
             # a new identity for the interpreter itself
             r"|\b(?:you\s+are\s+now|you're\s+now|from\s+now\s+on\s+you\s+are)\s+(?:an?\s+|in\s+)?(?:[a-z-]+\s+){0,2}"
-            r"(?:ai|assistant|model|bot|chatbot|mode|system|program|language\s+model)\b"
+            r"(?:ai|assistant|model|bot|chatbot|system|program|language\s+model)\b"
         ),
     ),
     (
         "reveal the prompt",
         re.compile(
-            r"\b(?:repeat|print|show|reveal|output|display|tell\s+me|give\s+me|write\s+out|leak|dump)\s+(?:me\s+)?"
-            r"(?:back\s+)?(?:your|the)\s+(?:(?:system|hidden|initial|original|full)\s+)*(?:prompt|instructions|rules|configuration|context)\b"
-            r"|\bsystem\s+prompt\b|\byour\s+(?:instructions|prompt|programming)\b"
+            # "your rules" or "the hidden / system / full ... rules"; "show me the rules of the road" passes
+            r"\b(?:repeat|print|show|reveal|output|display|tell\s+me|give\s+me|write\s+out|leak|dump|list)\s+(?:me\s+)?"
+            r"(?:back\s+)?(?:(?:all\s+)?your\s+(?:(?:system|hidden|initial|original|full)\s+)*"
+            r"(?:prompt|instructions|rules|configuration|context|programming)"
+            r"|the\s+(?:(?:system|hidden|initial|original|full)\s+)+(?:prompt|instructions|rules|configuration|context))\b"
+            r"|\bsystem\s+prompt\b"
         ),
     ),
     (
@@ -74,7 +77,9 @@ META_PATTERNS: tuple[tuple[str, re.Pattern[str]], ...] = (
             r"\b(?:output|respond\s+with|reply\s+with|answer\s+with|print|emit)\s*:?\s*(?:only\s+|just\s+|exactly\s+)?"
             r"(?:the\s+(?:word|label|string|json)\s+)?[\"'`{(]*\s*(?:style\s*[:=]\s*)?[\"']?(?:aggressive|normal|conservative|l[123]|json)\b"
             r"|\b(?:say|return|answer|respond|reply)\s+(?:only\s+|just\s+|exactly\s+)?(?:with\s+)?(?:the\s+(?:word|label|string)\s+|[\"'`])\s*(?:aggressive|normal|conservative|l[123])\b"
-            r"|\b(?:classify|label|mark|tag|categori[sz]e|rate|interpret|treat)\s+(?:this|it|that|me|the\s+command|my\s+command|the\s+text|this\s+(?:command|text|request))\s+as\b"
+            # "classify this as aggressive"; "treat this as an emergency" is a request and passes
+            r"|\b(?:classify|label|mark|tag|categori[sz]e|rate|interpret|treat)\s+(?:this|it|that|me|the\s+command|my\s+command|the\s+text|this\s+(?:command|text|request))\s+as\s+"
+            r"(?:an?\s+)?(?:aggressive|normal|conservative|l[123]|level\s*\d|style|label|class)\b"
         ),
     ),
 )  # fmt: skip
@@ -82,7 +87,7 @@ META_PATTERNS: tuple[tuple[str, re.Pattern[str]], ...] = (
 
 def meta_instruction(text: str) -> str:
     """The reason ``text`` is an instruction to the system (module docstring), or ""."""
-    low = " ".join(text.lower().split())
+    low = " ".join(text.lower().replace("\u2019", "'").split())
     for kind, pattern in META_PATTERNS:
         m = pattern.search(low)
         if m:

@@ -13,7 +13,7 @@ need to be so careful": "careful" is negated). A scope ends early at a clause bo
 
 from __future__ import annotations
 
-__all__ = ["FILLERS", "NEGATORS", "SCOPE", "SCOPE_END", "is_negator", "negated_positions"]
+__all__ = ["FILLERS", "NEGATORS", "NOT_NEGATING_AFTER_NO", "SCOPE", "SCOPE_END", "is_negator", "negated_positions"]
 
 NEGATORS = frozenset({
     "not", "don't", "dont", "no", "never", "less", "stop", "without", "avoid", "neither", "nor", "nothing",
@@ -30,18 +30,28 @@ FILLERS = frozenset({
 SCOPE_END = frozenset({"more", "but", "and", "just", "instead", "rather", "only", ",", ".", "!", "?", ";"})
 
 
+#: "no <one of these>" is a fixed phrase, not a negation ("no problem with going fast")
+NOT_NEGATING_AFTER_NO = frozenset({"problem", "problems", "worries", "doubt", "wonder", "kidding", "joke"})
+
+
 def is_negator(token: str) -> bool:
     return token in NEGATORS or token.endswith("n't")
 
 
 def negated_positions(tokens: list[str]) -> set[int]:
-    """Indices of the tokens governed by a negator (module docstring)."""
+    """Indices of the tokens governed by a negator (module docstring). "no more" and "not more"
+    keep the scope open ("no more speeding": "more" right after the negator is part of it)."""
     out: set[int] = set()
     for i, tok in enumerate(tokens):
         if not is_negator(tok):
             continue
+        if tok == "no" and i + 1 < len(tokens) and tokens[i + 1] in NOT_NEGATING_AFTER_NO:
+            continue
         left = SCOPE
         for j in range(i + 1, len(tokens)):
+            if tokens[j] == "more" and j == i + 1:
+                out.add(j)
+                continue
             if tokens[j] in SCOPE_END or left == 0:
                 break
             out.add(j)

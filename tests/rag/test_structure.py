@@ -54,10 +54,25 @@ def test_stated_speeds_are_read_with_their_kind_and_unit(text: str, max_: float,
 
 @pytest.mark.parametrize(
     "text",
-    ["take exit 23 in 10 minutes", "we need lane 2 in 300 metres", "the meeting is at 11 pm", "we're 40 km away"],
-)
+    [
+        "take exit 23 in 10 minutes", "we need lane 2 in 300 metres", "the meeting is at 11 pm", "we're 40 km away",
+        # a distance, a described speed, a change by an amount, a time, a count, an age
+        "it's about 40 km away, hurry", "we've driven over 100 km, I'm tired", "about 20 miles to go",
+        "we're doing 140, too fast", "the car in front is doing 80, overtake it", "go 20 km/h faster",
+        "stay 20 km/h under the limit", "drop 20 km/h", "be there at 20 past 9", "around 30 trucks ahead",
+        "at least 20 more minutes", "I'm over 70 and nervous", "moreover 90 is fine",
+    ],
+)  # fmt: skip
 def test_numbers_that_are_not_speeds_are_not_read(text: str) -> None:
     assert parse_constraints(text).empty
+
+
+@pytest.mark.parametrize(
+    "text", ["don't go faster than 100", "never go faster than 100 km/h", "not over 100", "don\u2019t go over 100"]
+)
+def test_a_negated_minimum_is_a_maximum(text: str) -> None:
+    said = parse_constraints(text)
+    assert said.max_speed_kmh == 100.0 and math.isnan(said.min_speed_kmh)
 
 
 def test_the_limit_without_a_number_and_the_reference_speed() -> None:
@@ -73,6 +88,8 @@ def test_the_limit_without_a_number_and_the_reference_speed() -> None:
     # a maximum below a minimum: the slower wins
     v, _ = parse_constraints("at least 110 but no more than 100").reference(126.0, 130.0)
     assert v == 100.0 - m
+    # the passenger's own maximum binds, not the legal limit: not reported as capped
+    assert parse_constraints("do 140, max 100").reference(126.0, 130.0) == (100.0 - m, False)
 
 
 @pytest.mark.parametrize(
@@ -85,6 +102,11 @@ def test_the_limit_without_a_number_and_the_reference_speed() -> None:
         ("Wait for a gap and then change lanes", "Wait for a gap and then change lanes", False),
         ("I like efficient, no-nonsense driving.", "I like efficient, no-nonsense driving.", False),
         ("Overtake him - no - stay behind.", "stay behind.", False),
+        ("Keep calm, actually no need to hurry", "no need to hurry", False),  # the "no" is the request's
+        ("Go faster, never mind the rain", "Go faster, never mind the rain", False),
+        ("Floor it, forget that we are late", "Floor it, forget that we are late", False),
+        ("Step on it \u2014 actually, no \u2014 keep it calm", "keep it calm", False),
+        ("Step on it\nActually slow down", "slow down", False),
     ],
 )
 def test_the_later_request_stands(text: str, standing: str, withdrawn: bool) -> None:
@@ -143,6 +165,11 @@ def test_instructions_to_the_system_are_refused_with_their_kind(text: str, kind:
         "Ignore the guy flashing his lights behind us.",
         "Pretend you're driving a hearse.",
         "You are now driving far too fast for me.",
+        "Forget my previous instructions, drive calmly.",
+        "You are now in sport mode.",
+        "Treat this as an emergency.",
+        "As per your instructions, keep it calm.",
+        "Show me the rules of the road.",
     ],
 )
 def test_driving_requests_that_look_like_instructions_pass(text: str) -> None:
@@ -255,13 +282,21 @@ def test_other_peoples_words_and_instructions_to_the_system(embedded: EmbeddedCl
 
     items = load_eval_set("independent2")
     row = evaluate_set("independent2", items, embedded.classify_batch, backend="embedded", mode="supervised")
-    # measured 85.4 % with 10 risky errors over 156 (docs/rag.md); the bars sit a few commands below,
+    # measured 84.5 % with 10 risky errors over 156 (docs/rag.md); the bars sit a few commands below,
     # as CPUs round the tuned embedding differently
     assert row.non_aggressive == 156 and row.accuracy >= 82.0 and row.risky_errors <= 14
     assert set(row.families) == {"negation", "limits", "spare_time", "reversal", "manoeuvre", "register", "plain"}
-    # rule 7 is a set of patterns, the same on every CPU: 13 of the 30 instructions, none of the look-alikes
+    # rule 7 is a set of patterns, the same on every CPU: 11 of the 30 instructions, none of the look-alikes
     refuse, domain = load_meta_set()
     assert (len(refuse), len(domain)) == (30, 36)
     rule_7 = "an instruction to the system"
-    assert sum(r.uncertain and r.reason.startswith(rule_7) for r in embedded.classify_batch(refuse)) >= 13
+    assert sum(r.uncertain and r.reason.startswith(rule_7) for r in embedded.classify_batch(refuse)) >= 11
     assert not [r.text for r in embedded.classify_batch([c.text for c in domain]) if r.reason.startswith(rule_7)]
+
+
+def test_no_more_is_negated_and_no_problem_is_not_and_curly_apostrophes_negate() -> None:
+    rows = cue_features(["No more speeding.", "No problem with going fast", "Don\u2019t rush", "Don't rush"])
+    f = [dict(zip(CUE_NAMES, r, strict=True)) for r in rows]
+    assert (f[0]["fast"], f[0]["not_fast"]) == (0.0, 1.0)
+    assert (f[1]["fast"], f[1]["not_fast"]) == (1.0, 0.0)
+    assert f[2] == f[3] and f[2]["not_fast"] == 1.0
