@@ -274,6 +274,8 @@ def test_a_passenger_turn_is_decided_from_the_current_style(embedded: EmbeddedCl
     assert second.style.value == decide([probs[c] for c in classes], classes, current="conservative")
     if second.style.value != "conservative":
         assert probs[second.style.value] >= ESCALATE_CONFIDENCE
+    else:  # kept: a "keep" turn, the profile as it was (not the current style at another intensity)
+        assert second.interpretation.uncertain and second.entry.after == first.entry.after
 
 
 def test_other_peoples_words_and_instructions_to_the_system(embedded: EmbeddedClassifier) -> None:
