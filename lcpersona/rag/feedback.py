@@ -149,7 +149,7 @@ def training_turns() -> list[FeedbackTurn]:
     turns = load_feedback_set("train")
     # no sentence of the evaluation sets is trained on (the RAG set shares a few with them)
     held_out = {t.text.lower() for name in ("eval", "blind") for t in load_feedback_set(name)}
-    for c in load_rag_dataset():
+    for c in load_rag_dataset(templates=False):  # the hand-written commands (the templates are for the styles)
         if c.text.lower() in held_out:
             continue
         if c.situation == "feedback":

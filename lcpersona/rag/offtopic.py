@@ -147,7 +147,11 @@ class DomainChecks:
         from lcpersona.rag.abstain import domain_threshold
 
         self.index = index
-        self.threshold = domain_threshold(index.vectors)
+        #: the hand-written commands: the thresholds and the off-topic model are theirs (the template
+        #: expansions, lcpersona.rag.templates, are near-paraphrases of one another by design and would
+        #: raise the quantile of best cosines); a command is still compared with every RAG command
+        self._own = np.array([getattr(c, "provenance", "") != "template" for c in index.items], dtype=bool)
+        self.threshold = domain_threshold(index.vectors[self._own])
         self._cache_dir = cache_dir
         self._random_state = random_state
         self._off: OffTopicCheck | None = None
@@ -157,10 +161,10 @@ class DomainChecks:
     def offtopic(self) -> OffTopicCheck:
         with self._lock:
             if self._off is None:
+                own = [c.text for c, keep in zip(self.index.items, self._own, strict=True) if keep]
                 self._off = OffTopicCheck.load_or_fit(
-                    [c.text for c in self.index.items], self.index.vectors, self.index.embedder, self._cache_dir,
-                    self._random_state,
-                )  # fmt: skip
+                    own, self.index.vectors[self._own], self.index.embedder, self._cache_dir, self._random_state
+                )
             return self._off
 
     def reasons(self, texts: Sequence[str], vectors: np.ndarray, best: np.ndarray | None = None) -> list[str]:

@@ -58,7 +58,7 @@ def test_curly_apostrophes_are_read_like_straight_ones() -> None:
 
 
 def test_the_rule_beats_always_l2_on_the_rag_set() -> None:
-    labelled = [c for c in load_rag_dataset() if c.level]
+    labelled = [c for c in load_rag_dataset(templates=False) if c.level]
     rule = sum((intensity_cue(c.text) or "L2") == c.level for c in labelled) / len(labelled)
     always = sum(c.level == "L2" for c in labelled) / len(labelled)
     assert len(labelled) == 654
@@ -100,7 +100,8 @@ def test_every_shipped_command_gets_the_level_of_its_intensity() -> None:
         assert intensity_cue(t) == ("" if x is None or level_of(x) == "L2" else level_of(x)), t
     assert sum(intensity_score(t) in (0.1, 0.9, 1.0) for t in texts) > 20  # the finer grades do occur
     # the terciles of X (no degree word: 0.5) score what the rule scores on the labelled RAG commands
-    labelled = [c for c in load_rag_dataset() if c.level]
+    # (the hand-written ones: a template's level is its section's, not its wording's)
+    labelled = [c for c in load_rag_dataset(templates=False) if c.level]
     terciles = [level_of(0.5 if (x := intensity_score(c.text)) is None else x) for c in labelled]
     assert sum(lv == c.level for lv, c in zip(terciles, labelled, strict=True)) / len(labelled) == pytest.approx(
         0.901, abs=0.002

@@ -77,8 +77,11 @@ def test_the_threshold_is_the_rag_sets_own_995_quantile(embedded: EmbeddedClassi
     off = embedded.checks.offtopic
     assert off.threshold == pytest.approx(0.612, abs=0.01) and off.recall == pytest.approx(0.583, abs=0.03)
     # refitted from scratch (not from the cache) it gives the same threshold: the fit is deterministic
+    # on the hand-written commands (DomainChecks leaves the template expansions out)
     items = load_rag_dataset()
-    again = OffTopicCheck.fit([c.text for c in items], embedded.domain.vectors, embedded.domain.embedder)
+    own = np.array([c.provenance == "hand-written" for c in items])
+    texts = [c.text for c, keep in zip(items, own, strict=True) if keep]
+    again = OffTopicCheck.fit(texts, embedded.domain.vectors[own], embedded.domain.embedder)
     assert again.threshold == pytest.approx(off.threshold, abs=1e-9)
 
 
