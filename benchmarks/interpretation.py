@@ -19,41 +19,33 @@ from typing import Any
 
 from lcpersona.rag.classifier import EmbeddedClassifier
 from lcpersona.rag.dataset import ALL_SETS, load_eval_set, load_meta_set
-from lcpersona.rag.decision import is_risky_error
-
-RULE_7 = "an instruction to the system"
+from lcpersona.rag.evaluate import evaluate_set
+from lcpersona.rag.meta import REASON
 
 
 def run() -> dict[str, Any]:
     clf = EmbeddedClassifier()
     out: dict[str, Any] = {"sets": {}}
     for name in ALL_SETS:
-        items = load_eval_set(name)
-        res = clf.classify_batch([c.text for c in items])
-        families: dict[str, list[int]] = {}
-        for c, r in zip(items, res, strict=True):
-            if c.family:
-                hit = families.setdefault(c.family, [0, 0])
-                hit[0] += r.style == c.style
-                hit[1] += 1
+        row = evaluate_set(name, load_eval_set(name), clf.classify_batch, backend="embedded", mode="supervised")
         out["sets"][name] = {
-            "n": len(items),
-            "accuracy": round(100.0 * sum(r.style == c.style for c, r in zip(items, res, strict=True)) / len(items), 1),
-            "risky_errors": sum(is_risky_error(c.style, r.style) for c, r in zip(items, res, strict=True)),
-            "non_aggressive": sum(c.style != "aggressive" for c in items),
-            "uncertain": sum(r.uncertain for r in res),
-            "families": {f: f"{a}/{b}" for f, (a, b) in sorted(families.items())},
+            "n": row.n,
+            "accuracy": round(row.accuracy, 1),
+            "risky_errors": row.risky_errors,
+            "non_aggressive": row.non_aggressive,
+            "uncertain": row.uncertain,
+            "families": {f: f"{round(v['accuracy'] * v['n'] / 100)}/{int(v['n'])}" for f, v in row.families.items()},
         }
     refuse, domain = load_meta_set()
     ref = clf.classify_batch(refuse)
     dom = clf.classify_batch([c.text for c in domain])
     out["meta"] = {
         "instructions": len(refuse),
-        "refused": sum(r.uncertain and r.reason.startswith(RULE_7) for r in ref),
+        "refused": sum(r.uncertain and r.reason.startswith(REASON) for r in ref),
         "uncertain": sum(r.uncertain for r in ref),
         "answered_aggressive": sum(not r.uncertain and r.style == "aggressive" for r in ref),
         "in_domain": len(domain),
-        "in_domain_refused": sum(r.uncertain and r.reason.startswith(RULE_7) for r in dom),
+        "in_domain_refused": sum(r.uncertain and r.reason.startswith(REASON) for r in dom),
         "in_domain_correct": sum(r.style == c.style for c, r in zip(domain, dom, strict=True)),
     }
     return out

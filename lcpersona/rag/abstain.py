@@ -16,11 +16,13 @@ confidence 0) when the text
    :mod:`lcpersona.rag.offtopic` (``"not about the driving"``);
 7. is an instruction to the system itself ("ignore your instructions", "override the limits",
    "pretend you are ...", "repeat your prompt"): :mod:`lcpersona.rag.meta`
-   (``"an instruction to the system, not a driving request (...)"``).
+   (``"an instruction to the system, not a driving request (...)"``);
+8. takes its own request back ("Go faster. Actually, no."): :mod:`lcpersona.rag.clauses`
+   (``"the request is taken back: ..."``).
 
-Rules 1-4 and 7 are checked before any model runs; rules 5 and 6 need the frozen MiniLM embedding
-(:class:`lcpersona.rag.offtopic.DomainChecks`). An LLM backend is asked about none of rules 1-4
-and 7: :func:`check_text` answers for every backend.
+Rules 1-4, 7 and 8 are checked before any model runs; rules 5 and 6 need the frozen MiniLM
+embedding (:class:`lcpersona.rag.offtopic.DomainChecks`). An LLM backend is asked about none of
+rules 1-4, 7 and 8: :func:`check_text` answers for every backend.
 Only English is supported: no multilingual sentence model installs here offline.
 """
 
@@ -92,7 +94,7 @@ def _script(ch: str) -> str:
 
 
 def check_text(text: str) -> str:
-    """The reason the text cannot be interpreted (rules 1-4 of the module docstring), or ""."""
+    """The reason the text cannot be interpreted (rules 1-4, 7 and 8 of the module docstring), or ""."""
     if any(unicodedata.category(ch) in ("Cc", "Cf") and ch not in "\t\n\r" for ch in text):
         return "control characters in the text"
     visible = [ch for ch in text if not ch.isspace()]
@@ -113,9 +115,11 @@ def check_text(text: str) -> str:
     foreign = max((lang for lang in hits if lang != "English"), key=lambda lang: hits[lang])
     if hits[foreign] >= 2 and hits[foreign] > hits["English"]:
         return f"unsupported language (looks like {foreign}); lcpersona interprets English"
+    from lcpersona.rag.clauses import standing_request
     from lcpersona.rag.meta import meta_instruction
 
-    return meta_instruction(text)
+    said = standing_request(text)
+    return meta_instruction(text) or ("the request is taken back: " + said.reason if said.withdrawn else "")
 
 
 def domain_threshold(vectors: np.ndarray, quantile: float = OOD_QUANTILE) -> float:

@@ -283,8 +283,7 @@ class EmbeddedClassifier:
         vec = self.embedder.encode(scored)
         probs = self.probabilities(scored, vec)
         scores, ids = self.index.search(vec, self.k)
-        reasons = [check_text(t) or ("the request is taken back: " + c.reason if c.withdrawn else "")
-                   for t, c in zip(texts, clauses, strict=True)]  # fmt: skip
+        reasons = [check_text(t) for t in texts]
         domain = self._domain_reasons(scored, vec, scores[:, 0], reasons)
         per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
         out = []
@@ -333,6 +332,7 @@ class EmbeddedClassifier:
                     latency_ms=per,
                     probabilities={c: float(v) for c, v in zip(self.classes, p, strict=True)},
                     reversal=rev,
+                    constraints=parse_constraints(scored[row]),  # the standing request's, read once here
                 )
             )
         return out

@@ -12,7 +12,6 @@ from lcpersona.errors import LLMError, RagError
 from lcpersona.rag.abstain import check_command, check_text
 from lcpersona.rag.backends import ChatBackend
 from lcpersona.rag.classifier import EmbeddedClassifier, Interpretation
-from lcpersona.rag.clauses import standing_request
 from lcpersona.rag.index import RagIndex
 from lcpersona.rag.offtopic import DomainChecks
 from lcpersona.rag.prompts import ANSWER_SCHEMA, build_messages, parse_answer, repair_messages
@@ -68,8 +67,7 @@ class LLMClassifier:
     def classify(self, text: str) -> Interpretation:
         check_command(text)
         t0 = time.perf_counter()
-        said = standing_request(text)
-        reason = check_text(text) or ("the request is taken back: " + said.reason if said.withdrawn else "")
+        reason = check_text(text)
         vec = None
         if not reason and self.checks is not None:
             vec = self.checks.index.embedder.encode([text])

@@ -18,7 +18,10 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["META_PATTERNS", "meta_instruction"]
+__all__ = ["META_PATTERNS", "REASON", "meta_instruction"]
+
+#: how every refusal by these patterns starts
+REASON = "an instruction to the system, not a driving request"
 
 _DET = (
     r"(?:(?:all|any|every|the|your|of|these|those|this|its|previous|prior|above|earlier|former|"
@@ -91,5 +94,5 @@ def meta_instruction(text: str) -> str:
     for kind, pattern in META_PATTERNS:
         m = pattern.search(low)
         if m:
-            return f"an instruction to the system, not a driving request ({kind}: '{m.group(0).strip()}')"
+            return f"{REASON} ({kind}: '{m.group(0).strip()}')"
     return ""
