@@ -96,7 +96,7 @@ def test_the_example_scenario_waits_for_the_faster_car_then_overtakes_the_truck(
 
 
 def test_the_example_command_file_holds_six_commands() -> None:
-    from lcpersona.cli import _read_commands
+    from lcpersona.app.classify import read_commands
 
-    commands = _read_commands(str(ROOT / "examples" / "commands.txt"))
+    commands = read_commands(str(ROOT / "examples" / "commands.txt"))
     assert len(commands) == 6 and commands[0] == "I'm late for my flight"

@@ -1,4 +1,5 @@
-"""The README demo: what lcpersona does, on its embedded defaults (no server, no API key)."""
+"""One open-loop lane change: the speed QP and the path QP of a preset, planned once (``lcpersona plan``
+and the demo; the closed loop is :mod:`lcpersona.sim.simulation`)."""
 
 from __future__ import annotations
 
@@ -6,12 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lcpersona.params import PAPER_TABLE, PARAM_NAMES, Level, Style, StyleParams, StyleTable
+from lcpersona.params import Level, Style, StyleParams
 from lcpersona.planning import PathOptimizer, PathProblem, SpeedOptimizer, SpeedProblem, lane_change_corridor
 from lcpersona.planning.path import path_horizon
 from lcpersona.vehicle import DEFAULT_VEHICLE
 
-__all__ = ["PlannedLaneChange", "format_table", "plan_lane_change"]
+__all__ = ["PlannedLaneChange", "plan_lane_change"]
 
 LANE_WIDTH = 3.75  # [m]
 
@@ -73,12 +74,3 @@ def plan_lane_change(
         speed_ms=speed_plan.solve_time * 1e3,
         path_ms=path_plan.solve_time * 1e3,
     )
-
-
-def format_table(table: StyleTable = PAPER_TABLE) -> str:
-    """The style table as aligned text (style, level, the 12 parameters)."""
-    head = ["style", "level", *PARAM_NAMES]
-    rows = [[k[0].value, k[1].value, *(f"{table[k].to_dict()[n]:g}" for n in PARAM_NAMES)] for k in table]
-    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
-    lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in [head, *rows]]
-    return "\n".join(lines)
