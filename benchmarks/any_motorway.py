@@ -23,9 +23,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from lcpersona.evaluation.drive import DriveConfig
 from lcpersona.evaluation.report import summary
-from lcpersona.evaluation.runner import evaluate_table
+from lcpersona.evaluation.table import evaluate_table
 from lcpersona.params import PAPER_TABLE
-from lcpersona.runners import Progress
+from lcpersona.runner import Progress
 from lcpersona.sim.sumo_bridge import TrafficDemand
 from lcpersona.sim.sumo_net import netconvert_binary, shipped_networks
 from tests.evaluation.random_motorway import random_motorway

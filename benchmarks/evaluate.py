@@ -20,9 +20,9 @@ import statistics
 import time
 
 from lcpersona.evaluation.drive import DriveConfig, drive
-from lcpersona.evaluation.runner import evaluate_table
+from lcpersona.evaluation.table import evaluate_table
 from lcpersona.params import PAPER_TABLE, Level, Style
-from lcpersona.runners import Progress
+from lcpersona.runner import Progress
 
 DRIVE_TARGET_S = 15.0
 DRIVE_GOAL_S = 8.0

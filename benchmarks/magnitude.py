@@ -35,7 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from lcpersona.evaluation.drive import DriveConfig
 from lcpersona.evaluation.report import PAPER_KPIS, agreement, summary_table
-from lcpersona.evaluation.runner import evaluate_table
+from lcpersona.evaluation.table import evaluate_table
 from lcpersona.params import PAPER_TABLE
 from lcpersona.sim.simulation import VehicleModel
 from lcpersona.sim.sumo_bridge import TrafficDemand

@@ -26,7 +26,7 @@ import numpy as np
 from lcpersona.params import PAPER_TABLE, Level, Style
 from lcpersona.planning import PathOptimizer, PathProblem, SpeedOptimizer, SpeedProblem, lane_change_corridor
 from lcpersona.planning.path import path_horizon
-from lcpersona.vehicle import DEFAULT_VEHICLE
+from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
 PARAMS = PAPER_TABLE[(Style.NORMAL, Level.L2)]
 V = 35.0

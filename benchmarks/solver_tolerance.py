@@ -25,7 +25,7 @@ import numpy as np
 from lcpersona.params import derived_table
 from lcpersona.planning.path import PathOptimizer
 from lcpersona.planning.speed import SpeedOptimizer
-from lcpersona.sim.kpi import evaluate
+from lcpersona.sim.kpi import measure_kpis
 from lcpersona.sim.simulation import SimConfig, simulate
 from lcpersona.sim.suite import load_suite
 
@@ -46,7 +46,7 @@ def suite_means(tight: bool, config: SimConfig) -> dict[str, dict[str, float]]:
         table, scenarios = derived_table(), load_suite()
         out = {}
         for style, level in table:
-            reps = [evaluate(simulate(table[style, level], sc, config)) for sc in scenarios.values()]
+            reps = [measure_kpis(simulate(table[style, level], sc, config)) for sc in scenarios.values()]
             out[f"{style.value}_{level.value}"] = {
                 k: float(np.mean([r.summary[f"{k}_mean"] for r in reps])) for k in KPIS
             }

@@ -11,8 +11,8 @@ import json
 import tempfile
 
 from lcpersona.dataset.design import space_filling
-from lcpersona.dataset.runner import run_design
-from lcpersona.runners import Progress
+from lcpersona.dataset.sweep import run_design
+from lcpersona.runner import Progress
 
 
 def run(n: int) -> dict[str, float]:

@@ -9,7 +9,7 @@ import sys
 
 from lcpersona import PAPER_TABLE
 from lcpersona.rag.classifier import EmbeddedClassifier
-from lcpersona.sim.kpi import evaluate
+from lcpersona.sim.kpi import measure_kpis
 from lcpersona.sim.simulation import simulate
 
 
@@ -17,7 +17,7 @@ def main() -> None:
     command = sys.argv[1] if len(sys.argv) > 1 else "I'm late for my flight"
     meaning = EmbeddedClassifier().classify(command)  # offline, no server
     params = PAPER_TABLE[(meaning.style, meaning.level)]
-    report = evaluate(simulate(params))
+    report = measure_kpis(simulate(params))
     print(f"style={meaning.style} level={meaning.level} confidence={meaning.confidence:.2f}")
     print(f"valid={report.valid} lane_changes={len(report.events)} T_lc_mean={report.summary['T_lc_mean']:.2f} "
           f"max_abs_ay={report.summary['max_abs_ay']:.2f}")  # fmt: skip

@@ -9,7 +9,7 @@ import numpy as np
 
 from lcpersona import PAPER_TABLE
 from lcpersona.planning import PathOptimizer, PathProblem, lane_change_corridor, path_horizon
-from lcpersona.vehicle import DEFAULT_VEHICLE
+from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
 
 def main() -> None:

@@ -12,14 +12,14 @@ import sys
 
 from lcpersona.intensity import derived_dial
 from lcpersona.interop.apollo import export_apollo, import_apollo
-from lcpersona.sim.kpi import evaluate
+from lcpersona.sim.kpi import measure_kpis
 from lcpersona.sim.simulation import simulate
 
 
 def main(style: str, out: str) -> None:
     dial = derived_dial()
     for x in (0.0, 0.25, 0.5, 0.75, 1.0):
-        report = evaluate(simulate(dial.params(style, x)))
+        report = measure_kpis(simulate(dial.params(style, x)))
         print(f"X={x:.2f} T_lc={report.summary['T_lc_mean']:.3f} max_ay={report.summary['max_abs_ay']:.3f}")
     chosen = dial.params(style, 0.75)
     files = export_apollo(chosen, out, label=f"{style} X=0.75")

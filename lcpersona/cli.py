@@ -281,7 +281,7 @@ def drive(
     --table (default then: the derived table, whose levels follow L3 = strongest like the
     interpreter's)."""
     from lcpersona.files import prepare_output_dir
-    from lcpersona.sim.kpi import evaluate
+    from lcpersona.sim.kpi import measure_kpis
     from lcpersona.sim.scenario import DEFAULT_SCENARIO, load_scenario
     from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
 
@@ -345,7 +345,7 @@ def drive(
         speed_request = {**said.as_dict(), "reference_kmh": round(v, 2), "capped_at_limit": capped}
     out_dir = prepare_output_dir(out, what="output folder") if out else None
     result = simulate(p, sc, config, traffic=traffic)
-    rep = evaluate(result)
+    rep = measure_kpis(result)
     summary = {k: (None if v != v else round(v, 4)) for k, v in rep.summary.items()}
     label = lv.value if lv is not None else f"X={sel.intensity:g}"
     data = {
@@ -488,10 +488,10 @@ def sweep(
     from lcpersona.dataset.analysis import analyse
     from lcpersona.dataset.design import ParameterGrid, full_factorial, one_at_a_time, read_design, space_filling
     from lcpersona.dataset.report import write_outputs
-    from lcpersona.dataset.runner import run_design
+    from lcpersona.dataset.sweep import run_design
     from lcpersona.dataset.store import SampleStore
     from lcpersona.errors import DatasetError
-    from lcpersona.runners import Progress
+    from lcpersona.runner import Progress
 
     grid = ParameterGrid(values)
     kinds = {"space-filling", "factorial", "one-at-a-time", "file"}
@@ -588,7 +588,7 @@ def sensitivity(
     from lcpersona.errors import DatasetError
     from lcpersona.files import prepare_output_dir
     from lcpersona.params import PAPER_TABLE, Level, Style, StyleTable
-    from lcpersona.runners import Progress
+    from lcpersona.runner import Progress
     from lcpersona.sim.simulation import VehicleModel
     from lcpersona.sim.suite import SUITE
 
@@ -677,10 +677,10 @@ def evaluate(
 
     from lcpersona.evaluation.drive import DriveConfig
     from lcpersona.evaluation.report import summary, summary_table, table_markdown, write_outputs
-    from lcpersona.evaluation.runner import evaluate_table
+    from lcpersona.evaluation.table import evaluate_table
     from lcpersona.files import prepare_output_dir
     from lcpersona.params import Level, Style, StyleTable
-    from lcpersona.runners import Progress
+    from lcpersona.runner import Progress
     from lcpersona.sim.simulation import VehicleModel
     from lcpersona.sim.sumo_bridge import TrafficDemand
     from lcpersona.sim.sumo_net import resolve_network
@@ -762,7 +762,7 @@ def stress(
 
     from lcpersona.files import prepare_output_dir
     from lcpersona.params import Level, Style, StyleTable
-    from lcpersona.runners import Progress
+    from lcpersona.runner import Progress
     from lcpersona.safety.stress import VIOLATIONS
     from lcpersona.safety.stress import stress as run_stress
 

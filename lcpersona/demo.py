@@ -9,7 +9,7 @@ import numpy as np
 from lcpersona.params import PAPER_TABLE, PARAM_NAMES, Level, Style, StyleParams, StyleTable
 from lcpersona.planning import PathOptimizer, PathProblem, SpeedOptimizer, SpeedProblem, lane_change_corridor
 from lcpersona.planning.path import path_horizon
-from lcpersona.vehicle import DEFAULT_VEHICLE
+from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
 __all__ = ["PlannedLaneChange", "format_table", "plan_lane_change"]
 

@@ -6,7 +6,7 @@ import importlib
 
 import pytest
 
-MODULES = ["lcpersona", "lcpersona.params", "lcpersona.errors", "lcpersona.planning", "lcpersona.vehicle"]
+MODULES = ["lcpersona", "lcpersona.params", "lcpersona.errors", "lcpersona.planning", "lcpersona.vehicle_params"]
 
 
 @pytest.mark.parametrize("name", MODULES)

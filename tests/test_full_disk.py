@@ -19,7 +19,7 @@ import pytest
 from lcpersona.cli import run
 from lcpersona.dataset.design import space_filling
 from lcpersona.dataset.report import write_outputs
-from lcpersona.dataset.runner import run_design
+from lcpersona.dataset.sweep import run_design
 from lcpersona.dataset.store import SampleStore
 from lcpersona.errors import DatasetError, OutputError
 

@@ -15,7 +15,7 @@ from lcpersona.cli import app
 from lcpersona.errors import ParameterError
 from lcpersona.intensity import CURVE_POINTS, LEVEL_INTENSITY, LOG_PARAMS, IntensityDial, derived_dial, fit_dial
 from lcpersona.params import PARAM_NAMES, SWEEP_RANGES, Level, Style
-from lcpersona.sim.kpi import evaluate
+from lcpersona.sim.kpi import measure_kpis
 from lcpersona.sim.scenario import load_scenario
 from lcpersona.sim.simulation import SimConfig, simulate
 
@@ -109,7 +109,7 @@ def _kpis(style: str, scenario: str) -> list[tuple[float, float, float]]:
     dial, sc = derived_dial(), load_scenario(scenario)
     out = []
     for x in XS:
-        rep = evaluate(simulate(dial.params(style, x), sc, SimConfig()))
+        rep = measure_kpis(simulate(dial.params(style, x), sc, SimConfig()))
         assert rep.valid, (style, x, rep.invalid_reason)
         out.append((rep.summary["T_lc_mean"], rep.summary["max_abs_ay"], rep.summary["E_ay_mean"]))
     return out

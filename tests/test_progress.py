@@ -9,7 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lcpersona.runners import Progress
+from lcpersona.runner import Progress
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = r"\d+ s|\d+\.\d min|\d+\.\d h"

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from lcpersona.params import PARAM_NAMES, SWEEP_RANGES, StyleParams
-from lcpersona.runners import TaskRunner
+from lcpersona.runner import TaskRunner
 
 __all__ = [
     "APOLLO_INACTIVE",
@@ -68,12 +68,12 @@ Payload = tuple[str, int, dict[str, float], str, str]
 def run_point(payload: Payload) -> dict[str, Any]:
     """One (parameter, value index, parameter values, scenario, vehicle model) run; top-level so
     worker processes can import it."""
-    from lcpersona.sim.kpi import evaluate
+    from lcpersona.sim.kpi import measure_kpis
     from lcpersona.sim.scenario import load_scenario
     from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
 
     param, index, values, scenario, model = payload
-    rep = evaluate(simulate(StyleParams(**values), load_scenario(scenario), SimConfig(model=VehicleModel.parse(model))))
+    rep = measure_kpis(simulate(StyleParams(**values), load_scenario(scenario), SimConfig(model=VehicleModel.parse(model))))
     row: dict[str, Any] = {"param": param, "index": index, "value": values.get(param, math.nan), "scenario": scenario}
     row["valid"] = rep.valid
     row["reason"] = rep.invalid_reason

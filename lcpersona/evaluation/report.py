@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from lcpersona.evaluation.runner import Evaluation
+from lcpersona.evaluation.table import Evaluation
 from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir, save_figure
 from lcpersona.params import Style
 

@@ -43,7 +43,7 @@ from lcpersona.safety.geometry import body_center, box_corners, polygons_overlap
 from lcpersona.sim.road import PolylineLine, Road
 from lcpersona.sim.scenario import EgoSpec, Scenario
 from lcpersona.sim.traffic import MIN_DL, PERCEPTION_BEHIND, PERCEPTION_RADIUS, EgoPose, VehicleSnapshot
-from lcpersona.vehicle import VehicleParams
+from lcpersona.vehicle_params import VehicleParams
 
 if TYPE_CHECKING:
     from lcpersona.sim.kpi import RunReport

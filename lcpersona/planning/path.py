@@ -33,7 +33,7 @@ from lcpersona.planning.qp import (
     QPWorkspaces,
 )
 from lcpersona.validation import check_finite
-from lcpersona.vehicle import DEFAULT_VEHICLE, VehicleParams
+from lcpersona.vehicle_params import DEFAULT_VEHICLE, VehicleParams
 
 __all__ = [
     "LateralWeightScaling",

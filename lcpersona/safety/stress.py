@@ -42,7 +42,7 @@ from lcpersona import __version__
 from lcpersona.errors import SimulationError
 from lcpersona.files import atomic_write_text
 from lcpersona.params import Level, Style, StyleParams, StyleTable
-from lcpersona.runners import TaskRunner
+from lcpersona.runner import TaskRunner
 
 __all__ = ["DEFAULT_PRESETS", "DURATION", "VIOLATIONS", "StressResult", "random_situation", "run_situation", "stress"]
 

@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.linalg import solve_discrete_are
 
-from lcpersona.sim.single_track import ChassisParams
+from lcpersona.sim.dynamic import ChassisParams
 
 __all__ = ["ControllerGains", "LQRGains", "LQRTracker", "TrackingController"]
 

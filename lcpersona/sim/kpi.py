@@ -34,7 +34,7 @@ __all__ = [
     "WINDOWS",
     "LaneChangeEvent",
     "RunReport",
-    "evaluate",
+    "measure_kpis",
     "lane_change_events",
 ]
 
@@ -144,7 +144,7 @@ def lane_change_events(
     return events, incomplete
 
 
-def evaluate(result: SimResult, *, min_lane_changes: int = 1, eps: float = EPS) -> RunReport:
+def measure_kpis(result: SimResult, *, min_lane_changes: int = 1, eps: float = EPS) -> RunReport:
     """Events, KPI means and validity. Reasons, checked in this order: the safety monitor's
     (:func:`lcpersona.safety.monitor.monitor_run`) collision, road-boundary violation (a footprint
     corner past the road edge), loss of control (beyond the tyre limit |a_y| > mu g, unstable

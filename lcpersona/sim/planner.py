@@ -22,7 +22,7 @@ from lcpersona.planning.speed import SpeedPlan
 from lcpersona.safety.rules import r79_critical_distance
 from lcpersona.sim.road import Road
 from lcpersona.sim.traffic import VehicleSnapshot
-from lcpersona.vehicle import VehicleParams
+from lcpersona.vehicle_params import VehicleParams
 
 __all__ = ["Plan", "PlanStart", "Planner"]
 

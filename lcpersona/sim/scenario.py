@@ -40,7 +40,7 @@ from lcpersona.errors import ScenarioError
 from lcpersona.files import parse_json, read_text
 from lcpersona.sim.road import Road
 from lcpersona.validation import shown, to_float
-from lcpersona.vehicle import DEFAULT_VEHICLE
+from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
 __all__ = [
     "DEFAULT_SCENARIO",

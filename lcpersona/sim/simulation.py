@@ -17,11 +17,11 @@ from lcpersona.sim.controller import ControllerGains, LQRTracker, TrackingContro
 from lcpersona.sim.decider import LaneChangeDecider
 from lcpersona.sim.planner import Plan, Planner, PlanStart, curvature, heading
 from lcpersona.sim.scenario import DEFAULT_SCENARIO, Scenario
-from lcpersona.sim.single_track import BMW_320I, BMW_320I_VEHICLE, ChassisParams, DynamicSingleTrack, DynamicState
+from lcpersona.sim.dynamic import BMW_320I, BMW_320I_VEHICLE, ChassisParams, DynamicSingleTrack, DynamicState
 from lcpersona.sim.traffic import EgoPose, ScenarioTraffic, TrafficModel, VehicleSnapshot
-from lcpersona.sim.vehicle import BicycleState, KinematicBicycle
+from lcpersona.sim.kinematic import BicycleState, KinematicBicycle
 from lcpersona.validation import check_closed_ranges
-from lcpersona.vehicle import DEFAULT_VEHICLE, VehicleParams
+from lcpersona.vehicle_params import DEFAULT_VEHICLE, VehicleParams
 
 __all__ = ["SimConfig", "SimResult", "VehicleModel", "clipped_horizon", "simulate"]
 
@@ -70,7 +70,7 @@ class SimConfig:
         control_dt: controller / vehicle / traffic step [s] (100 Hz).
         plan_period: planning period [s] (10 Hz).
         model: ``KINEMATIC`` (kinematic bicycle, the paper-comparable default) or ``DYNAMIC`` (single
-            track with tyres, friction limit and actuator lag; :mod:`lcpersona.sim.single_track`).
+            track with tyres, friction limit and actuator lag; :mod:`lcpersona.sim.dynamic`).
         vehicle: the ego's geometry and limits (default: Apollo's Lincoln MKZ for the kinematic model,
             the BMW 320i of CommonRoad's vetted parameter set for the dynamic one).
         chassis: mass, inertia and tyres of the dynamic model (and the friction limit both models

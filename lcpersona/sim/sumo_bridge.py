@@ -55,7 +55,7 @@ from lcpersona.sim.road import PolylineLine
 from lcpersona.sim.sumo_net import Route
 from lcpersona.sim.traffic import MIN_DL, PERCEPTION_BEHIND, PERCEPTION_RADIUS, EgoPose, VehicleSnapshot
 from lcpersona.validation import check_closed_ranges
-from lcpersona.vehicle import VehicleParams
+from lcpersona.vehicle_params import VehicleParams
 
 __all__ = ["EGO_ID", "REFERENCE_ID", "ReferenceDrive", "SumoTraffic", "TrafficCounts", "TrafficDemand", "load_libsumo"]
 

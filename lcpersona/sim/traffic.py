@@ -306,7 +306,7 @@ class ScenarioTraffic:
     ) -> None:
         self.road = road
         if ego_size is None:
-            from lcpersona.vehicle import DEFAULT_VEHICLE
+            from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
             ego_size = (DEFAULT_VEHICLE.center_offset, DEFAULT_VEHICLE.length, DEFAULT_VEHICLE.width)
         self.ego_size = ego_size

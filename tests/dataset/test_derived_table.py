@@ -16,7 +16,7 @@ import pytest
 
 from lcpersona.dataset.design import space_filling
 from lcpersona.params import Level, Style, StyleTable, derived_table
-from lcpersona.sim.kpi import evaluate
+from lcpersona.sim.kpi import measure_kpis
 from lcpersona.sim.simulation import SimConfig, simulate
 from lcpersona.sim.suite import load_suite
 
@@ -52,7 +52,7 @@ def suite_means(table: StyleTable) -> dict[tuple[Style, Level], dict[str, float]
     scenarios = load_suite()
     out = {}
     for key in table:
-        reps = [evaluate(simulate(table[key], sc, AS_DERIVED)) for sc in scenarios.values()]
+        reps = [measure_kpis(simulate(table[key], sc, AS_DERIVED)) for sc in scenarios.values()]
         assert all(r.valid for r in reps), (key, [r.invalid_reason for r in reps])
         out[key] = {k: float(np.mean([r.summary[f"{k}_mean"] for r in reps])) for k in ("T_lc", "max_abs_ay", "E_ay")}
     return out

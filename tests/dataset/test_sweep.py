@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 from lcpersona.dataset.design import space_filling
-from lcpersona.dataset.runner import run_design
+from lcpersona.dataset.sweep import run_design
 from lcpersona.dataset.store import SampleStore
 from lcpersona.errors import DatasetError
 

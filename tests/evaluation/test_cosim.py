@@ -27,7 +27,7 @@ from lcpersona.sim.sumo_bridge import (
 )
 from lcpersona.sim.sumo_net import Route, load_route, netconvert_binary
 from lcpersona.sim.traffic import EgoPose
-from lcpersona.vehicle import DEFAULT_VEHICLE
+from lcpersona.vehicle_params import DEFAULT_VEHICLE
 from tests.evaluation.random_motorway import plan_motorway, random_motorway
 
 pytestmark = pytest.mark.slow

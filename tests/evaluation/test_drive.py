@@ -13,7 +13,7 @@ from lcpersona.params import PAPER_TABLE
 from lcpersona.sim.sumo_bridge import SumoTraffic, TrafficDemand, load_libsumo
 from lcpersona.sim.sumo_net import load_route, netconvert_binary, shipped_networks
 from lcpersona.sim.traffic import EgoPose
-from lcpersona.vehicle import DEFAULT_VEHICLE
+from lcpersona.vehicle_params import DEFAULT_VEHICLE
 from tests.evaluation.random_motorway import random_motorway
 
 pytestmark = pytest.mark.slow

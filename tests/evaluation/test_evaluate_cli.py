@@ -105,7 +105,7 @@ def test_an_interrupted_evaluation_resumes_from_its_kept_drives(small_net: Path,
     """With --out every finished drive is kept in DIR/drives; a re-run drives only what is missing,
     and a torn file is driven again. Shown here with a first run of one level, then all three."""
     from lcpersona.evaluation.drive import DriveConfig
-    from lcpersona.evaluation.runner import evaluate_table
+    from lcpersona.evaluation.table import evaluate_table
     from lcpersona.params import PAPER_TABLE, Level, Style
 
     cache = tmp_path / "drives"

@@ -18,7 +18,7 @@ from lcpersona.planning import (
     plan_path,
     plan_speed,
 )
-from lcpersona.vehicle import DEFAULT_VEHICLE
+from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
 NORMAL = PAPER_TABLE[(Style.NORMAL, Level.L2)]
 V = 35.0

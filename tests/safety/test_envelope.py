@@ -12,7 +12,7 @@ import pytest
 
 from lcpersona.params import PAPER_TABLE
 from lcpersona.safety.monitor import monitor_run
-from lcpersona.sim.kpi import evaluate
+from lcpersona.sim.kpi import measure_kpis
 from lcpersona.sim.scenario import load_scenario
 from lcpersona.sim.simulation import SimConfig, SimResult, simulate
 
@@ -87,7 +87,7 @@ def test_the_fallback_stop_is_jerk_limited(safety: bool) -> None:
     bound (4 m/s^3) and still stops before the blocked station; without the envelope it is a step."""
     from lcpersona.sim.planner import FALLBACK_JERK, Planner, PlanStart
     from lcpersona.sim.road import Road
-    from lcpersona.vehicle import DEFAULT_VEHICLE
+    from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
     planner = Planner(Road(), DEFAULT_VEHICLE, cruise_speed=30.0, speed_limit=36.1, safety=safety)
     start = PlanStart(s=0.0, v=25.0, a=0.0, l=0.0, dl=0.0, ddl=0.0)
@@ -117,7 +117,7 @@ def test_the_shipped_suite_and_survival_set_stay_safe_with_the_paper_presets() -
     for name in shipped_scenarios():
         sc = load_scenario(name)
         for key in PAPER_TABLE:
-            rep = evaluate(simulate(PAPER_TABLE[key], sc))
+            rep = measure_kpis(simulate(PAPER_TABLE[key], sc))
             assert rep.safety is not None and rep.safety.safe, (name, key, rep.safety.first_violation)
 
 
@@ -129,11 +129,11 @@ def test_a_spinning_car_is_not_a_lane_change() -> None:
     spin = np.minimum(np.arange(len(tr) - i) * 0.002, 1.5)  # sideslip growing to 1.5 rad
     tr.loc[i:, "beta"] = spin
     spun = SimResult(**{**res.__dict__, "trace": tr})
-    rep = evaluate(spun)
+    rep = measure_kpis(spun)
     assert rep.safety is not None and rep.safety.loss_of_control
     assert rep.safety.control_lost_at == pytest.approx(float(tr["t"].iloc[i]) + 0.51, abs=0.02)
     assert all(e.t_start < rep.safety.control_lost_at for e in rep.events)
-    assert len(rep.events) < len(evaluate(res).events)
+    assert len(rep.events) < len(measure_kpis(res).events)
     assert not rep.valid and rep.invalid_reason.startswith("unstable sideslip")
 
 

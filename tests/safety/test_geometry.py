@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from lcpersona.safety.geometry import body_center, box_corners, boxes_overlap, corner_offsets, polygons_overlap
-from lcpersona.vehicle import DEFAULT_VEHICLE
+from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
 
 def box(cx: float, cy: float, yaw: float) -> np.ndarray:
@@ -60,6 +60,6 @@ def test_no_module_keeps_its_own_reference_point_offsets() -> None:
     offenders = [
         str(p.relative_to(root))
         for p in root.rglob("*.py")
-        if p.name != "vehicle.py" and re.search(r"wheel_base\s*/\s*2", p.read_text(encoding="utf-8"))
+        if p.name != "vehicle_params.py" and re.search(r"wheel_base\s*/\s*2", p.read_text(encoding="utf-8"))
     ]
     assert offenders == []

@@ -7,13 +7,13 @@ import pytest
 from scipy.stats import spearmanr
 
 from lcpersona.params import PAPER_TABLE, Style
-from lcpersona.sim.kpi import RunReport, evaluate
+from lcpersona.sim.kpi import RunReport, measure_kpis
 from lcpersona.sim.simulation import simulate
 
 
 @pytest.fixture(scope="module")
 def reports() -> dict[tuple[str, str], RunReport]:
-    return {(s.value, lv.value): evaluate(simulate(p)) for (s, lv), p in PAPER_TABLE.items()}
+    return {(s.value, lv.value): measure_kpis(simulate(p)) for (s, lv), p in PAPER_TABLE.items()}
 
 
 def test_every_preset_is_valid_with_two_or_more_lane_changes(reports: dict[tuple[str, str], RunReport]) -> None:

@@ -11,7 +11,7 @@ import pytest
 
 from lcpersona.errors import ScenarioError
 from lcpersona.params import PAPER_TABLE
-from lcpersona.sim.kpi import evaluate
+from lcpersona.sim.kpi import measure_kpis
 from lcpersona.sim.road import PolylineLine, Road
 from lcpersona.sim.scenario import EgoSpec, Scenario, TrafficSpec
 from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
@@ -77,7 +77,7 @@ def test_lane_change_on_a_1000_m_curve_matches_the_straight_road(model: VehicleM
     runs = {}
     for name, road in (("straight", straight), ("curved", curved)):
         res = simulate(params, _scenario(road), cfg)
-        rep = evaluate(res)
+        rep = measure_kpis(res)
         assert rep.valid, rep.invalid_reason
         assert len(rep.events) == 2
         tr = res.trace

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from lcpersona.params import PAPER_TABLE
-from lcpersona.sim.kpi import evaluate
+from lcpersona.sim.kpi import measure_kpis
 from lcpersona.sim.planner import PATH_DS, REUSE_CYCLES, Planner, PlanStart
 from lcpersona.sim.road import Road
 from lcpersona.sim.simulation import SimConfig, simulate
 from lcpersona.sim.traffic import VehicleSnapshot
-from lcpersona.vehicle import DEFAULT_VEHICLE
+from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
 PARAMS = PAPER_TABLE[("normal", "L2")]
 
@@ -73,7 +73,7 @@ def test_a_deviation_from_the_path_solves_it_again() -> None:
 def test_closed_loop_lane_changes_are_the_same_with_reuse(key: tuple[str, str]) -> None:
     a = simulate(PAPER_TABLE[key], config=SimConfig())
     b = simulate(PAPER_TABLE[key], config=SimConfig(reuse_path=True))
-    ra, rb = evaluate(a), evaluate(b)
+    ra, rb = measure_kpis(a), measure_kpis(b)
     assert ra.valid and rb.valid
     assert b.paths_reused > 0.5 * b.plan_cycles - len(rb.events) * 70  # most lane-follow cycles
     assert len(ra.events) == len(rb.events)

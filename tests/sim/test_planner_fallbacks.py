@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lcpersona.params import PAPER_TABLE
-from lcpersona.sim.kpi import evaluate
+from lcpersona.sim.kpi import measure_kpis
 from lcpersona.sim.scenario import load_scenario
 from lcpersona.sim.simulation import SimConfig, simulate
 
@@ -26,7 +26,7 @@ def _min_gap(trace, name: str, veh_len: float, wb: float, other_len: float) -> f
 def test_above_the_speed_limit_slows_down_and_overtakes(style: str) -> None:
     sc = load_scenario("above_limit")
     res = simulate(PAPER_TABLE[(style, "L2")], sc)
-    rep = evaluate(res)
+    rep = measure_kpis(res)
     assert res.plan_failures == 0
     assert rep.valid, rep.invalid_reason
     v = res.trace["v"].to_numpy()
@@ -37,7 +37,7 @@ def test_above_the_speed_limit_slows_down_and_overtakes(style: str) -> None:
 def test_stopped_car_with_the_left_lane_occupied_brakes_waits_and_passes() -> None:
     sc = load_scenario("blocked_stopped_car")
     res = simulate(PAPER_TABLE[("normal", "L2")], sc, SimConfig(stop_when_done=False))
-    rep = evaluate(res)
+    rep = measure_kpis(res)
     tr = res.trace
     assert "collision" not in rep.invalid_reason
     assert res.trace["t"].iloc[-1] == pytest.approx(sc.duration)  # ran to the end
@@ -55,7 +55,7 @@ def test_stopped_car_with_the_left_lane_occupied_brakes_waits_and_passes() -> No
 def test_slow_with_a_stopped_car_close_ahead_pulls_out_without_touching_it() -> None:
     sc = load_scenario("slow_stopped_car")
     res = simulate(PAPER_TABLE[("normal", "L2")], sc, SimConfig(stop_when_done=False))
-    rep = evaluate(res)
+    rep = measure_kpis(res)
     tr = res.trace
     assert "collision" not in rep.invalid_reason
     assert res.trace["t"].iloc[-1] == pytest.approx(sc.duration)
@@ -65,7 +65,7 @@ def test_slow_with_a_stopped_car_close_ahead_pulls_out_without_touching_it() -> 
 
 def test_curvature_speed_limit_and_the_above_limit_relaxation() -> None:
     from lcpersona.sim.planner import MAX_LATERAL_ACCELERATION, Planner, PlanStart
-    from lcpersona.vehicle import DEFAULT_VEHICLE
+    from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
     sc = load_scenario("above_limit")  # 100 km/h limit
     planner = Planner(sc.road, DEFAULT_VEHICLE, cruise_speed=sc.ego.cruise, speed_limit=sc.speed_limit)
@@ -95,7 +95,7 @@ def test_a_vehicle_moving_sideways_is_predicted_up_to_the_next_lane_centre_only(
     from lcpersona.sim.planner import Planner, PlanStart
     from lcpersona.sim.road import Road
     from lcpersona.sim.traffic import VehicleSnapshot
-    from lcpersona.vehicle import DEFAULT_VEHICLE
+    from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
     road = Road(n_lanes=2)
     planner = Planner(road, DEFAULT_VEHICLE, cruise_speed=35.0, speed_limit=36.1)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from lcpersona.vehicle import DEFAULT_VEHICLE, VehicleParams
+from lcpersona.vehicle_params import DEFAULT_VEHICLE, VehicleParams
 
 __all__ = ["BicycleState", "KinematicBicycle"]
 

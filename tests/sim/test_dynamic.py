@@ -11,9 +11,9 @@ import pytest
 
 from lcpersona.params import PAPER_TABLE, Level, Style
 from lcpersona.planning.path import LateralWeightScaling
-from lcpersona.sim.kpi import evaluate
+from lcpersona.sim.kpi import measure_kpis
 from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
-from lcpersona.sim.single_track import BMW_320I, BMW_320I_VEHICLE, DynamicSingleTrack, DynamicState
+from lcpersona.sim.dynamic import BMW_320I, BMW_320I_VEHICLE, DynamicSingleTrack, DynamicState
 
 
 def test_parameters_are_commonroads_bmw_320i() -> None:
@@ -94,7 +94,7 @@ def dynamic_runs() -> dict[tuple[Style, Level], object]:
 def test_all_nine_presets_are_valid_within_the_tyre_limit_and_ordered(dynamic_runs: dict) -> None:  # type: ignore[type-arg]
     means: dict[Style, list[tuple[float, float, float]]] = {s: [] for s in Style}
     for (style, _), res in dynamic_runs.items():
-        rep = evaluate(res)
+        rep = measure_kpis(res)
         assert rep.valid, rep.invalid_reason
         assert float(np.abs(res.trace["a_y"]).max()) < BMW_320I.mu * 9.81
         assert rep.tracking["max_lateral_error"] < 0.15
@@ -109,11 +109,11 @@ def test_apollos_weight_rule_breaks_the_tyre_limit_and_is_invalid() -> None:
     """Without the safety envelope's friction bounds, Apollo's weight rule plans lateral accelerations
     past mu g (the run is flagged); with them, the same plan stays inside the friction circle."""
     apollo = SimConfig(weight_scaling=LateralWeightScaling.APOLLO, safety=False)
-    kin = evaluate(simulate(PAPER_TABLE[("aggressive", "L1")], config=apollo))
+    kin = measure_kpis(simulate(PAPER_TABLE[("aggressive", "L1")], config=apollo))
     assert not kin.valid and kin.invalid_reason.startswith("beyond the tyre limit (|a_y| = ")
     assert kin.safety is not None and kin.safety.loss_of_control
     bounded = simulate(PAPER_TABLE[("aggressive", "L1")], config=SimConfig(weight_scaling=LateralWeightScaling.APOLLO))
-    rep = evaluate(bounded)
+    rep = measure_kpis(bounded)
     assert rep.safety is not None and not rep.safety.loss_of_control, rep.invalid_reason
     # the path's l'' bound is 0.8 mu g / v^2: the tracked car stays below mu g with room to spare
     assert float(np.abs(bounded.trace["a_y"]).max()) < 0.9 * bounded.friction_limit

@@ -36,7 +36,7 @@ from dataclasses import dataclass, fields
 
 from lcpersona.errors import ParameterError
 from lcpersona.validation import check_range
-from lcpersona.vehicle import VehicleParams
+from lcpersona.vehicle_params import VehicleParams
 
 __all__ = ["BMW_320I", "BMW_320I_VEHICLE", "ChassisParams", "DynamicSingleTrack", "DynamicState"]
 

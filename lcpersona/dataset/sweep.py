@@ -1,5 +1,5 @@
 """Running a design: one closed-loop run per sample, on local worker processes or on Dask
-(:class:`lcpersona.runners.TaskRunner`: SIGINT-proof workers, retries, no silent hang).
+(:class:`lcpersona.runner.TaskRunner`: SIGINT-proof workers, retries, no silent hang).
 
 Every finished sample is written to the :class:`SampleStore` by the parent process as soon as it
 arrives (one writer: no duplicates); a re-run with ``resume=True`` skips what is stored. A sample
@@ -22,8 +22,8 @@ from lcpersona.dataset.store import SampleStore
 from lcpersona.errors import SimulationError
 from lcpersona.files import prepare_output_dir
 from lcpersona.params import PARAM_NAMES, StyleParams
-from lcpersona.runners import TaskRunner
-from lcpersona.sim.kpi import KPI_NAMES, evaluate
+from lcpersona.runner import TaskRunner
+from lcpersona.sim.kpi import KPI_NAMES, measure_kpis
 from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
 from lcpersona.sim.suite import SUITE
 
@@ -56,7 +56,7 @@ def run_sample(payload: Payload) -> dict[str, Any]:
     n_changes = 0
     for name in scenarios:
         try:
-            report = evaluate(simulate(params, load_scenario(name), config))
+            report = measure_kpis(simulate(params, load_scenario(name), config))
         except SimulationError as exc:  # the run could not start: an invalid sample
             reasons.append(f"{name}: planning failure ({exc})")
             per[name] = {"valid": False}

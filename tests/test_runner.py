@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from lcpersona.errors import DatasetError, SolverInterruptedError
-from lcpersona.runners import TaskRunner
+from lcpersona.runner import TaskRunner
 
 
 def flaky_square(payload: tuple[str, int, int]) -> int:

@@ -1,5 +1,5 @@
 """Many drives: every (preset, seed) of a style table, on the shared task runner
-(:class:`lcpersona.runners.TaskRunner`: local processes or Dask). libsumo runs one simulation per
+(:class:`lcpersona.runner.TaskRunner`: local processes or Dask). libsumo runs one simulation per
 process at a time, so every worker process drives one drive after another; ``workers=1`` drives
 in this process."""
 
@@ -21,7 +21,7 @@ from lcpersona.errors import SimulationError, TrafficError
 from lcpersona.evaluation.drive import EVENT_EXTRAS, DriveConfig, drive, reference_drive
 from lcpersona.files import atomic_write_text
 from lcpersona.params import Level, Style, StyleParams, StyleTable
-from lcpersona.runners import TaskRunner
+from lcpersona.runner import TaskRunner
 from lcpersona.sim.kpi import LaneChangeEvent
 from lcpersona.sim.sumo_net import Route
 
