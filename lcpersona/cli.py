@@ -488,8 +488,8 @@ def sweep(
     from lcpersona.dataset.analysis import analyse
     from lcpersona.dataset.design import ParameterGrid, full_factorial, one_at_a_time, read_design, space_filling
     from lcpersona.dataset.report import write_outputs
-    from lcpersona.dataset.sweep import run_design
     from lcpersona.dataset.store import SampleStore
+    from lcpersona.dataset.sweep import run_design
     from lcpersona.errors import DatasetError
     from lcpersona.runner import Progress
 

@@ -19,8 +19,8 @@ import pytest
 from lcpersona.cli import run
 from lcpersona.dataset.design import space_filling
 from lcpersona.dataset.report import write_outputs
-from lcpersona.dataset.sweep import run_design
 from lcpersona.dataset.store import SampleStore
+from lcpersona.dataset.sweep import run_design
 from lcpersona.errors import DatasetError, OutputError
 
 

@@ -15,11 +15,11 @@ from lcpersona.params import StyleParams
 from lcpersona.planning.path import LateralWeightScaling
 from lcpersona.sim.controller import ControllerGains, LQRTracker, TrackingController
 from lcpersona.sim.decider import LaneChangeDecider
+from lcpersona.sim.dynamic import BMW_320I, BMW_320I_VEHICLE, ChassisParams, DynamicSingleTrack, DynamicState
+from lcpersona.sim.kinematic import BicycleState, KinematicBicycle
 from lcpersona.sim.planner import Plan, Planner, PlanStart, curvature, heading
 from lcpersona.sim.scenario import DEFAULT_SCENARIO, Scenario
-from lcpersona.sim.dynamic import BMW_320I, BMW_320I_VEHICLE, ChassisParams, DynamicSingleTrack, DynamicState
 from lcpersona.sim.traffic import EgoPose, ScenarioTraffic, TrafficModel, VehicleSnapshot
-from lcpersona.sim.kinematic import BicycleState, KinematicBicycle
 from lcpersona.validation import check_closed_ranges
 from lcpersona.vehicle_params import DEFAULT_VEHICLE, VehicleParams
 

@@ -14,8 +14,8 @@ import pandas as pd
 import pytest
 
 from lcpersona.dataset.design import space_filling
-from lcpersona.dataset.sweep import run_design
 from lcpersona.dataset.store import SampleStore
+from lcpersona.dataset.sweep import run_design
 from lcpersona.errors import DatasetError
 
 N = 10

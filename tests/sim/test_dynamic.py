@@ -11,9 +11,9 @@ import pytest
 
 from lcpersona.params import PAPER_TABLE, Level, Style
 from lcpersona.planning.path import LateralWeightScaling
+from lcpersona.sim.dynamic import BMW_320I, BMW_320I_VEHICLE, DynamicSingleTrack, DynamicState
 from lcpersona.sim.kpi import measure_kpis
 from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
-from lcpersona.sim.dynamic import BMW_320I, BMW_320I_VEHICLE, DynamicSingleTrack, DynamicState
 
 
 def test_parameters_are_commonroads_bmw_320i() -> None:

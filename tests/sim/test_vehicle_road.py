@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 from lcpersona.errors import ScenarioError
+from lcpersona.sim.kinematic import BicycleState, KinematicBicycle
 from lcpersona.sim.road import Road, StraightLine
 from lcpersona.sim.scenario import DEFAULT_SCENARIO, load_scenario
-from lcpersona.sim.kinematic import BicycleState, KinematicBicycle
 from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
 L = DEFAULT_VEHICLE.wheel_base
