@@ -73,7 +73,8 @@ def run_point(payload: Payload) -> dict[str, Any]:
     from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
 
     param, index, values, scenario, model = payload
-    rep = measure_kpis(simulate(StyleParams(**values), load_scenario(scenario), SimConfig(model=VehicleModel.parse(model))))
+    config = SimConfig(model=VehicleModel.parse(model))
+    rep = measure_kpis(simulate(StyleParams(**values), load_scenario(scenario), config))
     row: dict[str, Any] = {"param": param, "index": index, "value": values.get(param, math.nan), "scenario": scenario}
     row["valid"] = rep.valid
     row["reason"] = rep.invalid_reason

@@ -34,8 +34,8 @@ __all__ = [
     "WINDOWS",
     "LaneChangeEvent",
     "RunReport",
-    "measure_kpis",
     "lane_change_events",
+    "measure_kpis",
 ]
 
 EPS = 0.1  # [m]
