@@ -3,8 +3,13 @@
 :class:`TrackingController` (the kinematic model's) is below; :class:`LQRTracker` (the dynamic
 model's, Apollo's lateral LQR + longitudinal PID) at the end.
 
+Both take the errors in one sign convention (docs/simulation.md, "Sign conventions"): the vehicle's
+against the plan, e_y = l - l_ref [m] (positive: the car is left of the planned path) and
+e_psi = psi - psi_ref [rad] (positive: it points further left), in the road's Frenet frame at
+the rear axle.
+
 Longitudinal: a = a_plan + k_v (v_plan - v) + k_s (s_plan - s).
-Lateral (rear-axle kinematics): kappa = kappa_plan + k_y e_y + k_psi e_psi with
+Lateral (rear-axle kinematics): kappa = kappa_plan - k_y e_y - k_psi e_psi with
 k_y = w^2 / v^2 and k_psi = 2 zeta w / v, which gives the lateral error the dynamics
 e'' + 2 zeta w e' + w^2 e = 0 in time at any speed; delta = atan(L kappa).
 """
@@ -34,6 +39,9 @@ class ControllerGains:
 
 
 class TrackingController:
+    """The kinematic model's tracker (module docstring): feedforward plus the error dynamics'
+    feedback on e_y and e_psi."""
+
     def __init__(self, wheel_base: float, gains: ControllerGains = ControllerGains()) -> None:
         self.wheel_base = wheel_base
         self.gains = gains
@@ -42,12 +50,12 @@ class TrackingController:
         g = self.gains
         return a_ref + g.k_v * (v_ref - v) + g.k_s * (s_ref - s)
 
-    def lateral(self, v: float, e_y: float, e_psi: float, kappa_ref: float) -> float:
-        """Road-wheel angle [rad] for lateral error e_y = l_ref - l [m] and heading error
-        e_psi = psi_ref - psi [rad]."""
+    def lateral(self, v: float, e_y: float, e_psi: float, r: float, kappa_ref: float) -> float:
+        """Road-wheel angle [rad] for lateral error e_y = l - l_ref [m] and heading error
+        e_psi = psi - psi_ref [rad] (the yaw rate ``r`` is not fed back: the interface's)."""
         g = self.gains
         vv = max(v, 1.0)
-        kappa = kappa_ref + (g.omega**2 / vv**2) * e_y + (2 * g.zeta * g.omega / vv) * e_psi
+        kappa = kappa_ref - (g.omega**2 / vv**2) * e_y - (2 * g.zeta * g.omega / vv) * e_psi
         return math.atan(self.wheel_base * kappa)
 
 

@@ -33,10 +33,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
 from lcpersona.errors import ParameterError
 from lcpersona.validation import check_range
 from lcpersona.vehicle_params import VehicleParams
+
+if TYPE_CHECKING:
+    from lcpersona.sim.vehicle_model import EgoState
 
 __all__ = ["BMW_320I", "BMW_320I_VEHICLE", "ChassisParams", "DynamicSingleTrack", "DynamicState"]
 
@@ -138,9 +142,8 @@ class DynamicState:
 
 class DynamicSingleTrack:
     """Integrates :class:`DynamicState` under a :class:`VehicleParams` (limits) and a
-    :class:`ChassisParams` (mass, tyres, actuators).
-
-    ``step(state, accel, delta_cmd, dt)`` has the kinematic model's signature.
+    :class:`ChassisParams` (mass, tyres, actuators): a
+    :class:`~lcpersona.sim.vehicle_model.VehicleDynamics`, as the kinematic model.
     """
 
     def __init__(self, vehicle: VehicleParams = BMW_320I_VEHICLE, chassis: ChassisParams = BMW_320I) -> None:
@@ -150,9 +153,17 @@ class DynamicSingleTrack:
         self._mu_cs = c.mu * c.cornering_stiffness
         self._b = c.cornering_stiffness / c.shape  # B with B C D = mu C_S Fz and D = mu Fz
 
-    def initial(self, x: float, y: float, yaw: float, v: float) -> DynamicState:
+    def initial_state(self, x: float, y: float, yaw: float, v: float) -> DynamicState:
         """Straight running at speed v [m/s] with the rear axle at (x, y)."""
         return DynamicState(x=x, y=y, yaw=yaw, vx=v)
+
+    def adopt(self, state: EgoState) -> DynamicState:
+        """Another model's state as this one's: its pose, speed (along the heading), yaw rate,
+        steering angle and acceleration, no sideways velocity."""
+        if isinstance(state, DynamicState):
+            return state
+        r = state.yaw_rate(self.chassis.wheel_base)
+        return DynamicState(x=state.x, y=state.y, yaw=state.yaw, vx=state.v, r=r, delta=state.delta, a=state.a)
 
     def _forces(self, vx: float, vy: float, r: float, delta: float, a: float) -> tuple[float, float]:
         c = self.chassis
@@ -195,7 +206,9 @@ class DynamicSingleTrack:
         d_y = vx * sin_y + vy_ra * cos_y
         return (d_x, d_y, r, d_vx, d_vy, d_r, d_delta, d_a)
 
-    def step(self, state: DynamicState, accel: float, delta_cmd: float, dt: float) -> DynamicState:
+    def step(self, state: EgoState, accel: float, delta_cmd: float, dt: float) -> DynamicState:
+        """The state ``dt`` later (another model's state is adopted first, :meth:`adopt`)."""
+        state = self.adopt(state)
         veh = self.vehicle
         a_cmd = min(max(accel, veh.max_deceleration), veh.max_acceleration)
         d_cmd = min(max(delta_cmd, -veh.max_steer_angle), veh.max_steer_angle)

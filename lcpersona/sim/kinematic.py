@@ -14,8 +14,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from lcpersona.vehicle_params import DEFAULT_VEHICLE, VehicleParams
+
+if TYPE_CHECKING:
+    from lcpersona.sim.vehicle_model import EgoState
 
 __all__ = ["BicycleState", "KinematicBicycle"]
 
@@ -40,14 +44,26 @@ class BicycleState:
         """a_y = v r [m/s^2]."""
         return self.v * self.yaw_rate(wheel_base)
 
+    @property
+    def beta(self) -> float:
+        """Kinematic sideslip of the centre of gravity (mid wheel base): atan(tan(delta) / 2) [rad]."""
+        return math.atan(0.5 * math.tan(self.delta))
+
 
 class KinematicBicycle:
-    """Integrates :class:`BicycleState` under the limits of a :class:`VehicleParams`."""
+    """Integrates :class:`BicycleState` under the limits of a :class:`VehicleParams`
+    (a :class:`~lcpersona.sim.vehicle_model.VehicleDynamics`)."""
 
     def __init__(self, vehicle: VehicleParams = DEFAULT_VEHICLE) -> None:
         self.vehicle = vehicle
 
-    def step(self, state: BicycleState, accel: float, delta_cmd: float, dt: float) -> BicycleState:
+    def initial_state(self, x: float, y: float, yaw: float, v: float) -> BicycleState:
+        """Straight running at speed v [m/s] with the rear axle at (x, y)."""
+        return BicycleState(x=x, y=y, yaw=yaw, v=v)
+
+    def step(self, state: EgoState, accel: float, delta_cmd: float, dt: float) -> BicycleState:
+        """The state ``dt`` later; any model's state steps (the bicycle reads its pose, speed and
+        steering angle)."""
         veh = self.vehicle
         a = min(max(accel, veh.max_deceleration), veh.max_acceleration)
         target = min(max(delta_cmd, -veh.max_steer_angle), veh.max_steer_angle)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from enum import StrEnum
 
 import numpy as np
 import pandas as pd
@@ -13,31 +12,17 @@ import pandas as pd
 from lcpersona.errors import SimulationError
 from lcpersona.params import StyleParams
 from lcpersona.planning.path import LateralWeightScaling
-from lcpersona.sim.controller import ControllerGains, LQRTracker, TrackingController
+from lcpersona.sim.controller import ControllerGains
 from lcpersona.sim.decider import LaneChangeDecider
-from lcpersona.sim.dynamic import BMW_320I, BMW_320I_VEHICLE, ChassisParams, DynamicSingleTrack, DynamicState
-from lcpersona.sim.kinematic import BicycleState, KinematicBicycle
+from lcpersona.sim.dynamic import BMW_320I, BMW_320I_VEHICLE, ChassisParams
 from lcpersona.sim.planner import Plan, Planner, PlanStart, curvature, heading
 from lcpersona.sim.scenario import DEFAULT_SCENARIO, Scenario
 from lcpersona.sim.traffic import EgoPose, ScenarioTraffic, TrafficModel, VehicleSnapshot
+from lcpersona.sim.vehicle_model import EgoState, VehicleModel, make_tracker, make_vehicle
 from lcpersona.validation import check_closed_ranges
 from lcpersona.vehicle_params import DEFAULT_VEHICLE, VehicleParams
 
 __all__ = ["SimConfig", "SimResult", "VehicleModel", "clipped_horizon", "simulate"]
-
-
-class VehicleModel(StrEnum):
-    """The ego's vehicle model."""
-
-    KINEMATIC = "kinematic"
-    DYNAMIC = "dynamic"
-
-    @classmethod
-    def parse(cls, value: str | VehicleModel) -> VehicleModel:
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise SimulationError(f"Unknown vehicle model {value!r}; allowed: kinematic, dynamic.") from None
 
 
 #: The most control steps one run may take (about 28 simulated hours at 100 Hz).
@@ -190,142 +175,164 @@ def simulate(
     ``traffic`` replaces the scenario's own vehicles (e.g. SUMO's, :mod:`lcpersona.sim.sumo_bridge`).
     The run ends at ``scenario.duration``, when the ego is done (``config.stop_when_done``), or when
     the planner's horizon reaches the end of the road."""
-    cfg = config or SimConfig()
     t_wall = time.perf_counter()
-    veh = cfg.vehicle_params
-    road = scenario.road
-    steps = round(scenario.duration / cfg.control_dt)
-    if steps > MAX_STEPS:
-        raise SimulationError(
-            f"{scenario.duration:g} s at {cfg.control_dt:g} s per step is {steps:,} steps; at most {MAX_STEPS:,} "
-            "are allowed (shorten the scenario or enlarge control_dt)."
+    loop = _ClosedLoop(params, scenario, config or SimConfig(), traffic)
+    loop.run()
+    return loop.result(t_wall)
+
+
+#: The trace's columns before the other vehicles' (SimResult.trace).
+TRACE_COLUMNS = ("t", "x", "y", "s", "l", "heading", "v", "a_x", "a_y", "delta", "delta_sw", "r", "beta", "l_ref",
+                 "v_ref", "lane", "target_lane")  # fmt: skip
+
+
+class _ClosedLoop:
+    """One run of :func:`simulate`: the models it steps and what it records."""
+
+    def __init__(self, params: StyleParams, scenario: Scenario, cfg: SimConfig, traffic: TrafficModel | None) -> None:
+        self.params, self.scenario, self.cfg = params, scenario, cfg
+        veh = self.veh = cfg.vehicle_params
+        road = self.road = scenario.road
+        self.steps = round(scenario.duration / cfg.control_dt)
+        if self.steps > MAX_STEPS:
+            raise SimulationError(
+                f"{scenario.duration:g} s at {cfg.control_dt:g} s per step is {self.steps:,} steps; at most "
+                f"{MAX_STEPS:,} are allowed (shorten the scenario or enlarge control_dt)."
+            )
+        self.plan_every = round(cfg.plan_period / cfg.control_dt)  # >= 1: SimConfig checks it
+        if traffic is None:
+            traffic = ScenarioTraffic(road, scenario.traffic, (veh.center_offset, veh.length, veh.width))
+        self.traffic = traffic
+        self.model = make_vehicle(cfg.model, veh, cfg.chassis)
+        self.state = self.model.initial_state(*_initial_pose(scenario), scenario.ego.speed)
+        self.tracker = make_tracker(cfg.model, veh, cfg.chassis, cfg.control_dt, cfg.gains)
+        self.decider = LaneChangeDecider(
+            road, scenario.decider, cruise_speed=scenario.ego.cruise, ego_length=veh.length, safety=cfg.safety
         )
-    plan_every = round(cfg.plan_period / cfg.control_dt)  # >= 1: SimConfig checks it
+        self.planner = Planner(
+            road, veh, cruise_speed=scenario.ego.cruise, speed_limit=scenario.speed_limit,
+            weight_scaling=cfg.weight_scaling, safety=cfg.safety, reuse_path=cfg.reuse_path,
+            friction_limit=cfg.chassis.max_lateral_acceleration if cfg.safety else math.inf,
+        )  # fmt: skip
+        self.yield_to = getattr(traffic, "yield_to", None)  # traffic whose drivers cooperate (SUMO's)
+        self.seen: list[tuple[float, tuple[VehicleSnapshot, ...]]] = []
+        self.rec = np.zeros((self.steps + 1, len(TRACE_COLUMNS)))
+        self.other_xy = np.zeros((self.steps + 1, 3 * len(traffic.names)))
+        self.plan: Plan | None = None
+        self.lane = self.target = scenario.ego.lane
+        self.settled_since: float | None = None
+        self.last = self.steps
+        self.full_horizon = self.planner.path_length
+        self.road_end = road.length - self.full_horizon  # beyond it the planner would plan off the road
+        self.ended_by = "duration"
 
-    if traffic is None:
-        traffic = ScenarioTraffic(road, scenario.traffic, (veh.center_offset, veh.length, veh.width))
-    ego_l0 = road.lane_center(scenario.ego.lane)
-    x0, y0 = road.reference.to_xy(scenario.ego.s, ego_l0)
-    yaw0 = road.reference.heading(scenario.ego.s)
-    if scenario.ego.pose is not None:
-        x0, y0, yaw0 = scenario.ego.pose
-    dynamic = cfg.model is VehicleModel.DYNAMIC
-    state: BicycleState | DynamicState
-    model: KinematicBicycle | DynamicSingleTrack
-    if dynamic:
-        model = DynamicSingleTrack(veh, cfg.chassis)
-        state = model.initial(x0, y0, yaw0, scenario.ego.speed)
-        lqr = LQRTracker(cfg.chassis, cfg.control_dt)
-    else:
-        model = KinematicBicycle(veh)
-        state = BicycleState(x=x0, y=y0, yaw=yaw0, v=scenario.ego.speed)
-    ctrl = TrackingController(veh.wheel_base, cfg.gains)
-    decider = LaneChangeDecider(
-        road, scenario.decider, cruise_speed=scenario.ego.cruise, ego_length=veh.length, safety=cfg.safety
-    )
-    planner = Planner(
-        road, veh, cruise_speed=scenario.ego.cruise, speed_limit=scenario.speed_limit,
-        weight_scaling=cfg.weight_scaling, safety=cfg.safety, reuse_path=cfg.reuse_path,
-        friction_limit=cfg.chassis.max_lateral_acceleration if cfg.safety else math.inf,
-    )  # fmt: skip
-    center_offset = veh.center_offset
-    yield_to = getattr(traffic, "yield_to", None)  # traffic whose drivers cooperate (SUMO's)
-    seen: list[tuple[float, tuple[VehicleSnapshot, ...]]] = []
+    def run(self) -> None:
+        """Decider + planner every ``plan_every`` steps, controller + vehicle + traffic every step."""
+        cfg, road = self.cfg, self.road
+        s, l = road.reference.to_sl(self.state.x, self.state.y)
+        for k in range(self.steps + 1):
+            t = k * cfg.control_dt
+            psi = self.state.yaw - road.reference.heading(s)
+            if k % self.plan_every == 0:
+                self._plan_cycle(k, t, s, l, psi)
+            accel, delta = self._control(k, t, s, l, psi)
+            if k == self.last:
+                break
+            state = self.state = self.model.step(self.state, accel, delta, cfg.control_dt)
+            s, l = road.reference.to_sl(state.x, state.y)
+            pose = EgoPose(t + cfg.control_dt, state.x, state.y, state.yaw, state.v, state.a, s, l)
+            self.traffic.step(cfg.control_dt, pose)
 
-    names = ["t", "x", "y", "s", "l", "heading", "v", "a_x", "a_y", "delta", "delta_sw", "r", "beta", "l_ref",
-             "v_ref", "lane", "target_lane"]  # fmt: skip
-    rec = np.zeros((steps + 1, len(names)))
-    other_xy = np.zeros((steps + 1, 3 * len(traffic.names)))
-    plan: Plan | None = None
-    lane = target = scenario.ego.lane
-    settled_since: float | None = None
-    last = steps
+    def _plan_cycle(self, k: int, t: float, s: float, l: float, psi: float) -> None:
+        """Decide, plan, and end the run when it is done or the road is."""
+        cfg, road, veh, state = self.cfg, self.road, self.veh, self.state
+        others = self.traffic.snapshots()
+        self.seen.append((t, tuple(others)))
+        decision = self.decider.update(t, s + veh.center_offset, l, state.v, others)
+        if decision.ask and self.yield_to is not None:
+            self.yield_to(decision.ask, state.v)
+        self.target = decision.target_lane
+        lane = self.lane = self.decider.lane if self.decider.lane is not None else self.lane
+        start = _plan_start(self.plan, t, s, l, psi, state, veh.wheel_base)
+        if cfg.drive_to_road_end:
+            self.planner.path_length = clipped_horizon(self.full_horizon, road.length - start.s)
+        # always a plan (fallbacks)
+        self.plan = self.planner.plan(
+            t, start, self.target, self.params, others, cfg.plan_period, blocked=decision.blocked
+        )
+        if cfg.stop_when_done:
+            # done means kept right again: settled in the rightmost lane with no change pending
+            settled = not decision.changing and lane == 0 and abs(l - road.lane_center(lane)) < 0.1
+            self.settled_since = (self.settled_since if self.settled_since is not None else t) if settled else None
+            passed = all(o.s + o.length / 2 < s - cfg.done_gap for o in others)
+            if passed and self.settled_since is not None and t - self.settled_since >= cfg.done_hold:
+                self.last, self.ended_by = k, "done"
+        if cfg.drive_to_road_end:
+            if s + veh.front_offset >= road.length - ROAD_END_SLACK:
+                self.last, self.ended_by = k, "road end"
+        elif s >= self.road_end:
+            self.last, self.ended_by = k, "horizon"
 
-    full_horizon = planner.path_length
-    road_end = road.length - full_horizon  # beyond it the planner would plan off the road
-    ended_by = "duration"
-    s, l = road.reference.to_sl(state.x, state.y)
-    for k in range(steps + 1):
-        t = k * cfg.control_dt
-        psi = state.yaw - road.reference.heading(s)
-        if k % plan_every == 0:
-            others = traffic.snapshots()
-            seen.append((t, tuple(others)))
-            decision = decider.update(t, s + center_offset, l, state.v, others)
-            if decision.ask and yield_to is not None:
-                yield_to(decision.ask, state.v)
-            target = decision.target_lane
-            lane = decider.lane if decider.lane is not None else lane
-            start = _plan_start(plan, t, s, l, psi, state, veh.wheel_base)
-            if cfg.drive_to_road_end:
-                planner.path_length = clipped_horizon(full_horizon, road.length - start.s)
-            # always a plan (fallbacks)
-            plan = planner.plan(t, start, target, params, others, cfg.plan_period, blocked=decision.blocked)
-            if cfg.stop_when_done:
-                # done means kept right again: settled in the rightmost lane with no change pending
-                settled = not decision.changing and lane == 0 and abs(l - road.lane_center(lane)) < 0.1
-                settled_since = (settled_since if settled_since is not None else t) if settled else None
-                passed = all(o.s + o.length / 2 < s - cfg.done_gap for o in others)
-                if passed and settled_since is not None and t - settled_since >= cfg.done_hold:
-                    last, ended_by = k, "done"
-            if cfg.drive_to_road_end:
-                if s + veh.front_offset >= road.length - ROAD_END_SLACK:
-                    last, ended_by = k, "road end"
-            elif s >= road_end:
-                last, ended_by = k, "horizon"
+    def _control(self, k: int, t: float, s: float, l: float, psi: float) -> tuple[float, float]:
+        """Record step ``k`` and return the tracker's commands (acceleration, road-wheel angle)."""
+        plan, state, veh = self.plan, self.state, self.veh
         assert plan is not None  # the first cycle (k = 0) always plans
         s_ref, v_ref, a_ref = plan.at_time(t)
         l_ref, dl_ref, ddl_ref = plan.at_station(s)
-        kappa_ref = curvature(dl_ref, ddl_ref) + road.reference.curvature(s)
+        kappa_ref = curvature(dl_ref, ddl_ref) + self.road.reference.curvature(s)
         r = state.yaw_rate(veh.wheel_base)
-        if dynamic:
-            accel = lqr.longitudinal(s, state.v, s_ref, v_ref, a_ref)
-            delta = lqr.lateral(state.v, l - l_ref, psi - heading(dl_ref), r, kappa_ref)
-            beta = state.beta  # type: ignore[union-attr]
-        else:
-            accel = ctrl.longitudinal(s, state.v, s_ref, v_ref, a_ref)
-            delta = ctrl.lateral(state.v, l_ref - l, heading(dl_ref) - psi, kappa_ref)
-            beta = math.atan(0.5 * math.tan(state.delta))  # the CoG's (mid-wheel-base) kinematic sideslip
-        rec[k] = (t, state.x, state.y, s, l, state.yaw, state.v, state.a, state.lateral_acceleration(veh.wheel_base),
-                  state.delta, state.delta * veh.steer_ratio, r, beta, l_ref, v_ref, lane, target)  # fmt: skip
-        if traffic.names:
-            other_xy[k] = np.ravel(traffic.poses())
-        if k == last:
-            break
-        state = model.step(state, accel, delta, cfg.control_dt)  # type: ignore[arg-type]
-        s, l = road.reference.to_sl(state.x, state.y)
-        traffic.step(cfg.control_dt, EgoPose(t + cfg.control_dt, state.x, state.y, state.yaw, state.v, state.a, s, l))
+        accel = self.tracker.longitudinal(s, state.v, s_ref, v_ref, a_ref)
+        delta = self.tracker.lateral(state.v, l - l_ref, psi - heading(dl_ref), r, kappa_ref)
+        self.rec[k] = (t, state.x, state.y, s, l, state.yaw, state.v, state.a,
+                       state.lateral_acceleration(veh.wheel_base), state.delta, state.delta * veh.steer_ratio, r,
+                       state.beta, l_ref, v_ref, self.lane, self.target)  # fmt: skip
+        if self.traffic.names:
+            self.other_xy[k] = np.ravel(self.traffic.poses())
+        return accel, delta
 
-    rec, other_xy = rec[: last + 1], other_xy[: last + 1]
-    trace = pd.DataFrame(rec, columns=names)
-    trace["lane"] = trace["lane"].astype(int)
-    trace["target_lane"] = trace["target_lane"].astype(int)
-    for j, name in enumerate(traffic.names):
-        trace[f"X_{name}"] = other_xy[:, 3 * j]
-        trace[f"Y_{name}"] = other_xy[:, 3 * j + 1]
-        trace[f"H_{name}"] = other_xy[:, 3 * j + 2]
-    return SimResult(
-        trace=trace,
-        scenario=scenario,
-        params=params,
-        vehicle=veh,
-        plan_failures=planner.failures,
-        plan_cycles=last // plan_every + 1,
-        model=cfg.model,
-        chassis=cfg.chassis,
-        aborts=decider.aborts,
-        qp_time=planner.speed_time + planner.path_time,
-        wall_time=time.perf_counter() - t_wall,
-        snapshots=tuple(seen),
-        collisions=tuple(getattr(traffic, "collisions", ())),
-        overrides=planner.overrides,
-        ended_by=ended_by,
-        paths_reused=planner.reused,
-    )
+    def result(self, t_wall: float) -> SimResult:
+        """The run's :class:`SimResult` (``t_wall``: when it started, by ``time.perf_counter``)."""
+        last, planner, traffic = self.last, self.planner, self.traffic
+        rec, other_xy = self.rec[: last + 1], self.other_xy[: last + 1]
+        trace = pd.DataFrame(rec, columns=list(TRACE_COLUMNS))
+        trace["lane"] = trace["lane"].astype(int)
+        trace["target_lane"] = trace["target_lane"].astype(int)
+        for j, name in enumerate(traffic.names):
+            trace[f"X_{name}"] = other_xy[:, 3 * j]
+            trace[f"Y_{name}"] = other_xy[:, 3 * j + 1]
+            trace[f"H_{name}"] = other_xy[:, 3 * j + 2]
+        return SimResult(
+            trace=trace,
+            scenario=self.scenario,
+            params=self.params,
+            vehicle=self.veh,
+            plan_failures=planner.failures,
+            plan_cycles=last // self.plan_every + 1,
+            model=self.cfg.model,
+            chassis=self.cfg.chassis,
+            aborts=self.decider.aborts,
+            qp_time=planner.speed_time + planner.path_time,
+            wall_time=time.perf_counter() - t_wall,
+            snapshots=tuple(self.seen),
+            collisions=tuple(getattr(traffic, "collisions", ())),
+            overrides=planner.overrides,
+            ended_by=self.ended_by,
+            paths_reused=planner.reused,
+        )
+
+
+def _initial_pose(scenario: Scenario) -> tuple[float, float, float]:
+    """The ego's rear axle (x, y) [m] and heading [rad] at the start: its pose, or its lane's centre
+    at its station."""
+    if scenario.ego.pose is not None:
+        return scenario.ego.pose
+    road = scenario.road
+    x0, y0 = road.reference.to_xy(scenario.ego.s, road.lane_center(scenario.ego.lane))
+    return x0, y0, road.reference.heading(scenario.ego.s)
 
 
 def _plan_start(
-    plan: Plan | None, t: float, s: float, l: float, psi: float, state: BicycleState | DynamicState, wheel_base: float
+    plan: Plan | None, t: float, s: float, l: float, psi: float, state: EgoState, wheel_base: float
 ) -> PlanStart:
     """Apollo's stitching: start from the last plan at this instant unless the car is too far from it."""
     if plan is not None:
