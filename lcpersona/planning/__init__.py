@@ -1,5 +1,6 @@
 """Apollo-style piecewise-jerk speed and path QPs on OSQP."""
 
+from lcpersona.planning.osqp_solver import APOLLO_PATH_SETTINGS, APOLLO_SPEED_SETTINGS, OsqpSettings, PiecewiseJerkQP
 from lcpersona.planning.path import (
     LateralWeightScaling,
     PathOptimizer,
@@ -9,15 +10,7 @@ from lcpersona.planning.path import (
     path_horizon,
     plan_path,
 )
-from lcpersona.planning.qp import (
-    APOLLO_PATH_SETTINGS,
-    APOLLO_SPEED_SETTINGS,
-    OsqpSettings,
-    PiecewiseJerkQP,
-    PiecewiseJerkSolution,
-    PiecewiseJerkSpec,
-    QPStatus,
-)
+from lcpersona.planning.qp import PiecewiseJerkSolution, PiecewiseJerkSpec, QPStatus
 from lcpersona.planning.speed import SpeedOptimizer, SpeedPlan, SpeedProblem, plan_speed
 
 __all__ = [

@@ -25,13 +25,8 @@ import numpy.typing as npt
 
 from lcpersona.errors import PlanningError
 from lcpersona.params import StyleParams
-from lcpersona.planning.qp import (
-    APOLLO_PATH_SETTINGS,
-    PATH_SETTINGS,
-    PiecewiseJerkSpec,
-    QPStatus,
-    QPWorkspaces,
-)
+from lcpersona.planning.osqp_solver import APOLLO_PATH_SETTINGS, PATH_SETTINGS, QPWorkspaces
+from lcpersona.planning.qp import PiecewiseJerkSpec, QPStatus
 from lcpersona.validation import check_finite
 from lcpersona.vehicle_params import DEFAULT_VEHICLE, VehicleParams
 

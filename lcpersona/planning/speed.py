@@ -16,13 +16,8 @@ import numpy.typing as npt
 
 from lcpersona.errors import PlanningError
 from lcpersona.params import StyleParams
-from lcpersona.planning.qp import (
-    APOLLO_SPEED_SETTINGS,
-    SPEED_SETTINGS,
-    PiecewiseJerkSpec,
-    QPStatus,
-    QPWorkspaces,
-)
+from lcpersona.planning.osqp_solver import APOLLO_SPEED_SETTINGS, SPEED_SETTINGS, QPWorkspaces
+from lcpersona.planning.qp import PiecewiseJerkSpec, QPStatus
 from lcpersona.validation import check_finite
 
 __all__ = ["MAX_KNOTS", "SpeedOptimizer", "SpeedPlan", "SpeedProblem", "plan_speed"]

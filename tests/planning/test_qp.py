@@ -9,7 +9,8 @@ import pytest
 import scipy.sparse as sp
 
 from lcpersona.errors import PlanningError
-from lcpersona.planning.qp import OsqpSettings, PiecewiseJerkQP, PiecewiseJerkSpec, QPStatus
+from lcpersona.planning.osqp_solver import OsqpSettings, PiecewiseJerkQP
+from lcpersona.planning.qp import PiecewiseJerkSpec, QPStatus
 
 TIGHT = OsqpSettings(eps_abs=1e-7, eps_rel=1e-7, max_iter=50000)
 
