@@ -85,8 +85,9 @@ def test_braking_for_a_blocked_lane_is_early_and_jerk_limited(key: tuple[str, st
 def test_the_fallback_stop_is_jerk_limited(safety: bool) -> None:
     """The fallback profile (when no speed QP solves) builds its deceleration up at Apollo's jerk
     bound (4 m/s^3) and still stops before the blocked station; without the envelope it is a step."""
-    from lcpersona.sim.planner import FALLBACK_JERK, Planner, PlanStart
+    from lcpersona.sim.planner import Planner, PlanStart
     from lcpersona.sim.road import Road
+    from lcpersona.sim.speed_planning import FALLBACK_JERK
     from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
     planner = Planner(Road(), DEFAULT_VEHICLE, cruise_speed=30.0, speed_limit=36.1, safety=safety)
