@@ -26,8 +26,8 @@ from lcpersona.evaluation.report import summary
 from lcpersona.evaluation.table import evaluate_table
 from lcpersona.params import PAPER_TABLE
 from lcpersona.runner import Progress
-from lcpersona.sim.sumo_bridge import TrafficDemand
 from lcpersona.sim.sumo_net import netconvert_binary, shipped_networks
+from lcpersona.sim.sumo_process import TrafficDemand
 from tests.evaluation.random_motorway import random_motorway
 
 

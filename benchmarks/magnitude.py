@@ -38,7 +38,7 @@ from lcpersona.evaluation.report import PAPER_KPIS, agreement, summary_table
 from lcpersona.evaluation.table import evaluate_table
 from lcpersona.params import PAPER_TABLE
 from lcpersona.sim.simulation import VehicleModel
-from lcpersona.sim.sumo_bridge import TrafficDemand
+from lcpersona.sim.sumo_process import TrafficDemand
 
 LANE_WIDTH = 3.75  # [m] the default motorway's (the paper's A2 lanes are 3.5-3.75 m)
 VARIANTS: dict[str, DriveConfig] = {

@@ -682,8 +682,8 @@ def evaluate(
     from lcpersona.params import Level, Style, StyleTable
     from lcpersona.runner import Progress
     from lcpersona.sim.simulation import VehicleModel
-    from lcpersona.sim.sumo_bridge import TrafficDemand
     from lcpersona.sim.sumo_net import resolve_network
+    from lcpersona.sim.sumo_process import TrafficDemand
 
     st = StyleTable.load(table)
     picked_styles = _names(styles, Style.parse, tuple(Style))

@@ -46,8 +46,9 @@ from lcpersona.sim.kpi import WINDOWS, lane_change_events
 from lcpersona.sim.road import PolylineLine
 from lcpersona.sim.scenario import DeciderConfig, EgoSpec, Scenario
 from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
-from lcpersona.sim.sumo_bridge import SUMO_CAR, SumoTraffic, TrafficDemand
+from lcpersona.sim.sumo_bridge import SumoTraffic
 from lcpersona.sim.sumo_net import Route, default_network, load_route
+from lcpersona.sim.sumo_process import SUMO_CAR, TrafficDemand
 from lcpersona.validation import check_closed_ranges
 
 __all__ = ["EVENT_EXTRAS", "FOLLOWER_WINDOW", "DriveConfig", "DriveResult", "drive", "reference_drive"]
@@ -153,7 +154,7 @@ def _sustained(accel: np.ndarray, ids: list[str]) -> np.ndarray:
 def _ego_constrains(gap: np.ndarray, v_f: np.ndarray, v_ego: np.ndarray) -> np.ndarray:
     """Per step: whether the ego gives the follower a reason to brake: it is closing in on the ego,
     or it is inside its car-following model's desired gap to it (SUMO's cars' IDM,
-    :data:`~lcpersona.sim.sumo_bridge.SUMO_CAR`). A follower that falls back from a faster ego at a
+    :data:`~lcpersona.sim.sumo_process.SUMO_CAR`). A follower that falls back from a faster ego at a
     longer gap brakes for something else (a SUMO car cutting in ahead of it, a cooperative lane change)."""
     out = np.zeros(gap.shape, dtype=bool)
     for i in np.flatnonzero(np.isfinite(gap)):

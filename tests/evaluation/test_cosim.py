@@ -22,10 +22,9 @@ from lcpersona.sim.sumo_bridge import (
     YIELD_FLOOR,
     YIELD_UNDERCUT,
     SumoTraffic,
-    TrafficDemand,
-    load_libsumo,
 )
 from lcpersona.sim.sumo_net import Route, load_route, netconvert_binary
+from lcpersona.sim.sumo_process import TrafficDemand, load_libsumo
 from lcpersona.sim.traffic import EgoPose
 from lcpersona.vehicle_params import DEFAULT_VEHICLE
 from tests.evaluation.random_motorway import plan_motorway, random_motorway

@@ -10,8 +10,9 @@ import pytest
 from lcpersona.errors import TrafficError
 from lcpersona.evaluation.drive import DriveConfig, drive
 from lcpersona.params import PAPER_TABLE
-from lcpersona.sim.sumo_bridge import SumoTraffic, TrafficDemand, load_libsumo
+from lcpersona.sim.sumo_bridge import SumoTraffic
 from lcpersona.sim.sumo_net import load_route, netconvert_binary, shipped_networks
+from lcpersona.sim.sumo_process import TrafficDemand, load_libsumo
 from lcpersona.sim.traffic import EgoPose
 from lcpersona.vehicle_params import DEFAULT_VEHICLE
 from tests.evaluation.random_motorway import random_motorway

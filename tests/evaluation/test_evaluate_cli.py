@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from lcpersona.cli import app, run
-from lcpersona.sim.sumo_bridge import TrafficDemand
+from lcpersona.sim.sumo_process import TrafficDemand
 
 runner = CliRunner()
 pytestmark = pytest.mark.slow
