@@ -373,7 +373,7 @@ def drive(
     }
     verdict = "valid" if rep.valid else "INVALID: " + rep.invalid_reason
     if scene is not None and traffic is not None:
-        from lcpersona.interop.commonroad import drive_verdict, goal_reached
+        from lcpersona.interop.commonroad_solution import drive_verdict, goal_reached
 
         reached = goal_reached(scene, result.trace)
         # a recorded scenario's task is its goal without collision, not a lane change to measure
@@ -401,7 +401,7 @@ def drive(
         atomic_write_text(out_dir / "trace.csv", result.trace.to_csv(index=False))
         plot_run(result, rep, out_dir / "figure.png", title=f"{st.value} {label} on {sc.name}")
         if scene is not None:
-            from lcpersona.interop.commonroad import write_solution
+            from lcpersona.interop.commonroad_solution import write_solution
 
             data["solution"] = str(write_solution(scene, result.trace, out_dir / "solution.xml"))
         atomic_write_text(out_dir / "summary.json", json.dumps(data, indent=2))  # last: the run is complete
