@@ -53,6 +53,11 @@ class VehicleParams:
         return self.wheel_base / 2.0
 
     @property
+    def rear_offset(self) -> float:
+        """Rear axle -> rear bumper along the heading [m] (negative: the bumper is behind the axle)."""
+        return self.center_offset - self.length / 2.0
+
+    @property
     def front_offset(self) -> float:
         """Rear axle -> front bumper along the heading [m]."""
         return self.center_offset + self.length / 2.0

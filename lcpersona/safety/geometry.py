@@ -3,7 +3,8 @@
 **Reference points.** The ego's state is at its rear axle (the kinematic and single-track models,
 Apollo's planning origin). Its body is a ``length x width`` rectangle centred ``center_offset`` (half
 the wheel base) ahead of the rear axle (equal overhangs; :attr:`VehicleParams.center_offset`),
-so the front bumper is ``front_offset = center_offset + length / 2`` ahead of it. Every other
+so the front bumper is ``front_offset = center_offset + length / 2`` ahead of it and the rear
+bumper ``rear_offset = center_offset - length / 2``. Every other
 vehicle is described by its body centre. Nothing else in lcpersona computes these offsets.
 
 **Overlap.** Two footprints overlap when no separating axis exists (the separating-axis theorem

@@ -296,7 +296,7 @@ class Planner(SpeedPlanning):
         veh = self.vehicle
         edge_lo, edge_hi = self.road.edges
         edge_lo, edge_hi = edge_lo - center + EDGE_TOLERANCE, edge_hi - center - EDGE_TOLERANCE
-        d = np.array([veh.center_offset - veh.length / 2, veh.front_offset])  # rear and front bumper
+        d = np.array([veh.rear_offset, veh.front_offset])  # rear and front bumper
         lo = np.broadcast_to(np.asarray(problem.l_lower, dtype=float), (problem.n,)).copy()
         hi = np.broadcast_to(np.asarray(problem.l_upper, dtype=float), (problem.n,)).copy()
         for attempt in range(FOOTPRINT_PASSES + 1):

@@ -96,7 +96,7 @@ class SpeedPlanning:
             keep = path_s <= reach
             xs, ls, dls = path_s[keep][::2], path_l[keep][::2], path_dl[keep][::2]
             theta = np.arctan(dls)
-            d = np.linspace(self.center_offset - veh.length / 2, self.center_offset + veh.length / 2, FOOTPRINT_POINTS)
+            d = np.linspace(veh.rear_offset, veh.front_offset, FOOTPRINT_POINTS)
             ps = xs[:, None] + d[None, :] * np.cos(theta)[:, None]  # (stations, points)
             pl = ls[:, None] + d[None, :] * np.sin(theta)[:, None]
             pl_lo, pl_hi = float(pl.min()), float(pl.max())
