@@ -61,7 +61,7 @@ def test_presets_and_plan_outcomes_are_what_the_cli_prints() -> None:
 
 
 def test_an_interrupted_batch_exits_130_with_what_was_kept(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import lcpersona.dataset.runner as sweep_tasks
+    import lcpersona.dataset.sweep as sweep_tasks
 
     def stop(*args: object, **kwargs: object) -> object:
         raise KeyboardInterrupt

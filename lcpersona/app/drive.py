@@ -113,7 +113,7 @@ def _speed_request(sc: Scenario, interpretation: Any) -> tuple[Scenario, dict[st
 
 
 def _commonroad_part(scene: Any, traffic: Any, sc: Scenario, result: SimResult) -> tuple[dict[str, Any], bool]:
-    from lcpersona.interop.commonroad import goal_reached
+    from lcpersona.interop.commonroad_solution import goal_reached
 
     reached = goal_reached(scene, result.trace)
     return {
@@ -137,7 +137,7 @@ def drive(req: DriveRequest) -> DriveReport:
     """Drive ``req`` and report the lane-change KPIs (see the module's docstring)."""
     from lcpersona.errors import ScenarioError
     from lcpersona.files import prepare_output_dir
-    from lcpersona.sim.kpi import evaluate
+    from lcpersona.sim.kpi import measure_kpis
     from lcpersona.sim.scenario import DEFAULT_SCENARIO, load_scenario
     from lcpersona.sim.simulation import SimConfig, VehicleModel, simulate
 
@@ -159,7 +159,7 @@ def drive(req: DriveRequest) -> DriveReport:
     sc, speed_request = _speed_request(sc, interpretation)
     out_dir = prepare_output_dir(req.out, what="output folder") if req.out else None
     result = simulate(sel.params, sc, config, traffic=traffic)
-    rep = evaluate(result)
+    rep = measure_kpis(result)
     data: dict[str, Any] = {
         "style": sel.style.value,
         "level": sel.level.value if sel.level is not None else None,
@@ -185,7 +185,7 @@ def drive(req: DriveRequest) -> DriveReport:
     }
     verdict = "valid" if rep.valid else "INVALID: " + rep.invalid_reason
     if scene is not None and traffic is not None:
-        from lcpersona.interop.commonroad import drive_verdict
+        from lcpersona.interop.commonroad_solution import drive_verdict
 
         data["commonroad"], reached = _commonroad_part(scene, traffic, sc, result)
         # a recorded scenario's task is its goal without collision, not a lane change to measure
@@ -199,7 +199,7 @@ def drive(req: DriveRequest) -> DriveReport:
         atomic_write_text(out_dir / "trace.csv", result.trace.to_csv(index=False))
         plot_run(result, rep, out_dir / "figure.png", title=f"{sel.style.value} {label} on {sc.name}")
         if scene is not None:
-            from lcpersona.interop.commonroad import write_solution
+            from lcpersona.interop.commonroad_solution import write_solution
 
             data["solution"] = str(write_solution(scene, result.trace, out_dir / "solution.xml"))
         atomic_write_text(out_dir / "summary.json", json.dumps(data, indent=2))  # last: the run is complete

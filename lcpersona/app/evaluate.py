@@ -75,13 +75,13 @@ def evaluate(req: EvaluateRequest) -> Outcome:
     """The paper's KPI table from complete drives (exit code 1 when drives kept failing)."""
     from lcpersona.evaluation.drive import DriveConfig
     from lcpersona.evaluation.report import summary, summary_table, table_markdown, write_outputs
-    from lcpersona.evaluation.runner import evaluate_table
+    from lcpersona.evaluation.table import evaluate_table
     from lcpersona.files import prepare_output_dir
     from lcpersona.params import Level, Style, StyleTable
-    from lcpersona.runners import Progress
+    from lcpersona.runner import Progress
     from lcpersona.sim.simulation import VehicleModel
-    from lcpersona.sim.sumo_bridge import TrafficDemand
     from lcpersona.sim.sumo_net import resolve_network
+    from lcpersona.sim.sumo_process import TrafficDemand
 
     st = StyleTable.load(req.table)
     picked_styles = names(req.styles, Style.parse, tuple(Style))
@@ -137,7 +137,7 @@ def stress(req: StressRequest) -> Outcome:
     """Random highway situations judged by the safety monitor (exit code 1 when runs kept failing)."""
     from lcpersona.files import prepare_output_dir
     from lcpersona.params import Level, Style, StyleTable
-    from lcpersona.runners import Progress
+    from lcpersona.runner import Progress
     from lcpersona.safety.stress import VIOLATIONS
     from lcpersona.safety.stress import stress as run_stress
 

@@ -84,10 +84,10 @@ def sweep(req: SweepRequest) -> Outcome:
     outputs in ``req.out`` (exit code 1 when samples were interrupted and are not stored)."""
     from lcpersona.dataset.analysis import analyse
     from lcpersona.dataset.report import write_outputs
-    from lcpersona.dataset.runner import run_design
     from lcpersona.dataset.store import SampleStore
+    from lcpersona.dataset.sweep import run_design
     from lcpersona.errors import DatasetError
-    from lcpersona.runners import Progress
+    from lcpersona.runner import Progress
 
     d = _design(req)
     names = sweep_scenarios(req.scenarios)
@@ -149,7 +149,7 @@ def sensitivity(req: SensitivityRequest) -> Outcome:
     from lcpersona.errors import DatasetError
     from lcpersona.files import prepare_output_dir
     from lcpersona.params import PAPER_TABLE, Level, Style, StyleTable
-    from lcpersona.runners import Progress
+    from lcpersona.runner import Progress
     from lcpersona.sim.simulation import VehicleModel
     from lcpersona.sim.suite import SUITE
 

@@ -10,7 +10,7 @@ import numpy as np
 from lcpersona.params import Level, Style, StyleParams
 from lcpersona.planning import PathOptimizer, PathProblem, SpeedOptimizer, SpeedProblem, lane_change_corridor
 from lcpersona.planning.path import path_horizon
-from lcpersona.vehicle import DEFAULT_VEHICLE
+from lcpersona.vehicle_params import DEFAULT_VEHICLE
 
 __all__ = ["PlannedLaneChange", "plan_lane_change"]
 
