@@ -19,7 +19,7 @@ from lcpersona.planning import PathOptimizer, PathPlan, PathProblem, SpeedOptimi
 from lcpersona.planning.path import LateralWeightScaling, path_horizon
 from lcpersona.planning.qp import QPStatus
 from lcpersona.sim.road import Road
-from lcpersona.sim.speed_planning import CURVATURE_EVERY, FRICTION_SHARE, SpeedPlanning
+from lcpersona.sim.speed_planning import CURVATURE_EVERY, FRICTION_SHARE, PlanStart, SpeedPlanning
 from lcpersona.sim.traffic import VehicleSnapshot
 from lcpersona.vehicle_params import VehicleParams
 
@@ -58,18 +58,6 @@ REUSE_CYCLES = 10
 #: The path weights an emergency swerve may use when the style's path cannot clear a blocking vehicle
 #: (the sweep ranges' most dynamic end; docs/safety.md): safety overrides comfort.
 EVASIVE_WEIGHTS = {"w_l": 4.0, "w_dl": 5.0, "w_ddl": 100.0, "w_dddl": 3000.0}
-
-
-@dataclass(frozen=True)
-class PlanStart:
-    """Planning start state: rear-axle station s [m], speed v, accel a; lateral (l, l', l'')."""
-
-    s: float
-    v: float
-    a: float
-    l: float
-    dl: float
-    ddl: float
 
 
 @dataclass(frozen=True, eq=False)

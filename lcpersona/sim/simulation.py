@@ -12,17 +12,36 @@ import pandas as pd
 from lcpersona.errors import SimulationError
 from lcpersona.params import StyleParams
 from lcpersona.planning.path import LateralWeightScaling
-from lcpersona.sim.controller import ControllerGains
+from lcpersona.sim.controller import ControllerGains, LQRTracker, TrackingController
 from lcpersona.sim.decider import LaneChangeDecider
-from lcpersona.sim.dynamic import BMW_320I, BMW_320I_VEHICLE, ChassisParams
+from lcpersona.sim.dynamic import BMW_320I, BMW_320I_VEHICLE, ChassisParams, DynamicSingleTrack
+from lcpersona.sim.kinematic import KinematicBicycle
 from lcpersona.sim.planner import Plan, Planner, PlanStart, curvature, heading
 from lcpersona.sim.scenario import DEFAULT_SCENARIO, Scenario
 from lcpersona.sim.traffic import EgoPose, ScenarioTraffic, TrafficModel, VehicleSnapshot
-from lcpersona.sim.vehicle_model import EgoState, VehicleModel, make_tracker, make_vehicle
+from lcpersona.sim.vehicle_model import EgoState, Tracker, VehicleDynamics, VehicleModel
 from lcpersona.validation import check_closed_ranges
 from lcpersona.vehicle_params import DEFAULT_VEHICLE, VehicleParams
 
-__all__ = ["SimConfig", "SimResult", "VehicleModel", "clipped_horizon", "simulate"]
+__all__ = ["SimConfig", "SimResult", "VehicleModel", "clipped_horizon", "make_tracker", "make_vehicle", "simulate"]
+
+
+def make_vehicle(model: VehicleModel, vehicle: VehicleParams, chassis: ChassisParams) -> VehicleDynamics:
+    """The vehicle model ``model`` of a car with geometry and limits ``vehicle`` (and, for the
+    dynamic model, mass, tyres and actuators ``chassis``)."""
+    if model is VehicleModel.DYNAMIC:
+        return DynamicSingleTrack(vehicle, chassis)
+    return KinematicBicycle(vehicle)
+
+
+def make_tracker(
+    model: VehicleModel, vehicle: VehicleParams, chassis: ChassisParams, dt: float, gains: ControllerGains
+) -> Tracker:
+    """The tracker of ``model``: Apollo's LQR + PID (:class:`LQRTracker`) for the dynamic model, the
+    kinematic tracker with ``gains`` (:class:`TrackingController`) for the kinematic one."""
+    if model is VehicleModel.DYNAMIC:
+        return LQRTracker(chassis, dt)
+    return TrackingController(vehicle.wheel_base, gains)
 
 
 #: The most control steps one run may take (about 28 simulated hours at 100 Hz).

@@ -9,7 +9,7 @@ describes the pipeline.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -23,10 +23,7 @@ from lcpersona.sim.road import Road
 from lcpersona.sim.traffic import VehicleSnapshot
 from lcpersona.vehicle_params import VehicleParams
 
-if TYPE_CHECKING:
-    from lcpersona.sim.planner import PlanStart
-
-__all__ = ["SpeedPlanning"]
+__all__ = ["PlanStart", "SpeedPlanning"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -53,6 +50,18 @@ CURVATURE_EVERY = 10  # evaluate the reference line's curvature every 10 knots (
 #: Share of the friction limit mu g the planner may use for the combined longitudinal and lateral
 #: acceleration [-]: room for the tyres' nonlinearity, the tracking error and the road's curvature.
 FRICTION_SHARE = 0.8
+
+
+@dataclass(frozen=True)
+class PlanStart:
+    """Planning start state: rear-axle station s [m], speed v, accel a; lateral (l, l', l'')."""
+
+    s: float
+    v: float
+    a: float
+    l: float
+    dl: float
+    ddl: float
 
 
 class SpeedPlanning:

@@ -3,9 +3,10 @@
 :class:`VehicleDynamics` is what :func:`~lcpersona.sim.simulation.simulate` integrates (the
 kinematic bicycle, :mod:`lcpersona.sim.kinematic`, and the dynamic single track,
 :mod:`lcpersona.sim.dynamic`, both implement it), :class:`EgoState` what it reads from a state and
-:class:`Tracker` the controller that drives it (:mod:`lcpersona.sim.controller`). :func:`make_vehicle`
-and :func:`make_tracker` build the pair a :class:`VehicleModel` names; nothing else branches on the
-model.
+:class:`Tracker` the controller that drives it (:mod:`lcpersona.sim.controller`).
+:func:`lcpersona.sim.simulation.make_vehicle` and :func:`~lcpersona.sim.simulation.make_tracker`
+build the pair a :class:`VehicleModel` names; nothing else branches on the model. This module
+imports no model, so the models can name its protocols.
 """
 
 from __future__ import annotations
@@ -14,12 +15,8 @@ from enum import StrEnum
 from typing import Protocol
 
 from lcpersona.errors import SimulationError
-from lcpersona.sim.controller import ControllerGains, LQRTracker, TrackingController
-from lcpersona.sim.dynamic import ChassisParams, DynamicSingleTrack
-from lcpersona.sim.kinematic import KinematicBicycle
-from lcpersona.vehicle_params import VehicleParams
 
-__all__ = ["EgoState", "Tracker", "VehicleDynamics", "VehicleModel", "make_tracker", "make_vehicle"]
+__all__ = ["EgoState", "Tracker", "VehicleDynamics", "VehicleModel"]
 
 
 class VehicleModel(StrEnum):
@@ -91,21 +88,3 @@ class Tracker(Protocol):
     def lateral(self, v: float, e_y: float, e_psi: float, r: float, kappa_ref: float) -> float:
         """Road-wheel angle command [rad] (``r``: the yaw rate [rad/s])."""
         ...
-
-
-def make_vehicle(model: VehicleModel, vehicle: VehicleParams, chassis: ChassisParams) -> VehicleDynamics:
-    """The vehicle model ``model`` of a car with geometry and limits ``vehicle`` (and, for the
-    dynamic model, mass, tyres and actuators ``chassis``)."""
-    if model is VehicleModel.DYNAMIC:
-        return DynamicSingleTrack(vehicle, chassis)
-    return KinematicBicycle(vehicle)
-
-
-def make_tracker(
-    model: VehicleModel, vehicle: VehicleParams, chassis: ChassisParams, dt: float, gains: ControllerGains
-) -> Tracker:
-    """The tracker of ``model``: Apollo's LQR + PID (:class:`LQRTracker`) for the dynamic model, the
-    kinematic tracker with ``gains`` (:class:`TrackingController`) for the kinematic one."""
-    if model is VehicleModel.DYNAMIC:
-        return LQRTracker(chassis, dt)
-    return TrackingController(vehicle.wheel_base, gains)
