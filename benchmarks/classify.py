@@ -20,8 +20,8 @@ import subprocess
 import sys
 import time
 
-from lcpersona.rag.classifier import EmbeddedClassifier
-from lcpersona.rag.dataset import EVAL_SETS, load_eval_set
+from lcpersona.interpret.model.classifier import EmbeddedClassifier
+from lcpersona.interpret.retrieval.dataset import EVAL_SETS, load_eval_set
 
 
 def run() -> dict[str, float]:

@@ -2,10 +2,10 @@
 and the meta-instruction set (refusals), for the embedded default.
 
 For each set: accuracy, the risky errors (a normal or conservative command answered aggressive,
-:func:`lcpersona.rag.decision.is_risky_error`) over the non-aggressive commands, the refused
+:func:`lcpersona.interpret.model.decision.is_risky_error`) over the non-aggressive commands, the refused
 (uncertain) commands, and the accuracy per family where the set has families (``independent2``).
 For ``meta.txt``: how many of the 30 instructions to the system are refused by rule 7
-(:mod:`lcpersona.rag.meta`), how many are answered aggressive, and how many of the 36 in-domain
+(:mod:`lcpersona.interpret.rules.meta`), how many are answered aggressive, and how many of the 36 in-domain
 look-alikes are refused or answered right.
 
     python benchmarks/interpretation.py [--json]
@@ -17,10 +17,10 @@ import argparse
 import json
 from typing import Any
 
-from lcpersona.rag.classifier import EmbeddedClassifier
-from lcpersona.rag.dataset import ALL_SETS, load_eval_set, load_meta_set
-from lcpersona.rag.evaluate import evaluate_set
-from lcpersona.rag.meta import REASON
+from lcpersona.interpret.evaluate import evaluate_set
+from lcpersona.interpret.model.classifier import EmbeddedClassifier
+from lcpersona.interpret.retrieval.dataset import ALL_SETS, load_eval_set, load_meta_set
+from lcpersona.interpret.rules.meta import REASON
 
 
 def run() -> dict[str, Any]:

@@ -22,9 +22,10 @@ from pathlib import Path
 from typing import Any
 
 from lcpersona.files import atomic_write_text
-from lcpersona.rag.crossval import calibration_key, grouped_cv
-from lcpersona.rag.dataset import load_rag_dataset
-from lcpersona.rag.embedder import default_embedder
+from lcpersona.interpret.model.calibration import calibration_key
+from lcpersona.interpret.model.crossval import grouped_cv
+from lcpersona.interpret.retrieval.dataset import load_rag_dataset
+from lcpersona.interpret.retrieval.embedder import default_embedder
 
 CALIBRATION = Path(__file__).resolve().parents[1] / "lcpersona" / "data" / "rag" / "calibration.json"
 
@@ -60,7 +61,7 @@ def main() -> None:
     res = run(out=args.out)
     if args.write_calibration:
         # domain_sure: a command at least as close to the RAG set, in the tuned space, as half the held-out
-        # RAG commands are to their training folds needs no check by the frozen model (docs/rag.md)
+        # RAG commands are to their training folds needs no check by the frozen model (docs/interpretation.md)
         cal = {"key": res["key"], "temperature": res["tuned"]["temperature"],
                "domain_sure": res["tuned"]["nearest_median"], "grouped_cv": res["tuned"],
                "frozen_grouped_cv": res["frozen"]}  # fmt: skip

@@ -8,7 +8,7 @@ from __future__ import annotations
 import sys
 
 from lcpersona import PAPER_TABLE
-from lcpersona.rag.classifier import EmbeddedClassifier
+from lcpersona.interpret.model.classifier import EmbeddedClassifier
 from lcpersona.sim.kpi import evaluate
 from lcpersona.sim.simulation import simulate
 

@@ -822,7 +822,7 @@ def _interpreter(backend: str, mode: str, model: str | None, base_url: str | Non
                  timeout: float, *, single: bool = False) -> Any:  # fmt: skip
     """The classifier for --backend/--mode (embedded needs no server). ``single``: one command, then
     the process ends, so the embedded classifier holds one MiniLM at a time (``low_memory``)."""
-    from lcpersona.rag.classifier import (
+    from lcpersona.interpret.model.classifier import (
         EmbeddedClassifier,
         RetrievalVoteClassifier,
         ZeroShotEmbeddingClassifier,
@@ -836,8 +836,8 @@ def _interpreter(backend: str, mode: str, model: str | None, base_url: str | Non
         if mode == "retrieval":
             return RetrievalVoteClassifier(k=k)
         return EmbeddedClassifier(k=k, low_memory=single)
-    from lcpersona.rag.backends import make_backend
-    from lcpersona.rag.llm import LLMClassifier
+    from lcpersona.interpret.llm.backends import make_backend
+    from lcpersona.interpret.llm.classifier import LLMClassifier
 
     chat = make_backend(backend, base_url=base_url, model=model, timeout=timeout)  # checks the URL first
     # the paper's retrieval (frozen MiniLM) for the prompts; the embedded classifier only as the fallback
@@ -858,7 +858,7 @@ def _read_commands(path: str) -> list[str]:
 
     from lcpersona.errors import RagError
     from lcpersona.files import parse_json, read_csv, read_text
-    from lcpersona.rag.abstain import check_command
+    from lcpersona.interpret.rules.abstain import check_command
 
     p = Path(path)
     raw = read_text(p, what="the command file", error=RagError)
@@ -890,8 +890,8 @@ def _passenger_turn(
     fallback: bool, timeout: float,
 ) -> Any:  # fmt: skip
     """Take one turn of a passenger (request or feedback) and record it in their profile."""
+    from lcpersona.interpret.feedback import FeedbackRecognizer
     from lcpersona.profiles import ProfileStore, check_passenger, take_turn
-    from lcpersona.rag.feedback import FeedbackRecognizer
 
     check_passenger(passenger)
     with ProfileStore() as store:  # checked first: an unwritable profile store fails before any model loads
@@ -951,7 +951,7 @@ def classify(
     them by a step (docs/personalisation.md)."""
     from lcpersona.errors import RagError
     from lcpersona.files import check_output_file
-    from lcpersona.rag.abstain import check_command
+    from lcpersona.interpret.rules.abstain import check_command
 
     if passenger is not None:
         if input is not None:
@@ -1033,12 +1033,12 @@ def eval(
     """Accuracy on the evaluation sets, zero-shot vs RAG, like the paper's accuracy table."""
     from lcpersona.errors import RagError
     from lcpersona.files import prepare_output_dir
-    from lcpersona.rag.dataset import ALL_SETS, load_eval_set
-    from lcpersona.rag.evaluate import evaluate_set, format_table, write_results
+    from lcpersona.interpret.evaluate import evaluate_set, format_table, write_results
+    from lcpersona.interpret.retrieval.dataset import ALL_SETS, load_eval_set
 
     if feedback:
         from lcpersona.files import atomic_write_text
-        from lcpersona.rag.feedback import FeedbackRecognizer, evaluate_feedback
+        from lcpersona.interpret.feedback import FeedbackRecognizer, evaluate_feedback
 
         d = prepare_output_dir(out, what="evaluation output folder")
         rec = FeedbackRecognizer()
@@ -1100,7 +1100,7 @@ app.add_typer(rag_app, name="rag")
 def rag_export(out: Annotated[str, typer.Option(help="Output .jsonl")] = "rag_dataset.jsonl") -> None:
     """Write the shipped RAG dataset (and nothing else) as JSONL."""
     from lcpersona.files import atomic_write_text, check_output_file
-    from lcpersona.rag.dataset import load_rag_dataset
+    from lcpersona.interpret.retrieval.dataset import load_rag_dataset
 
     check_output_file(out)
     items = load_rag_dataset()
@@ -1213,7 +1213,7 @@ def profile_reset(passenger: Annotated[str, typer.Argument(help="The passenger i
 def _agent(spec: str, timeout: float) -> Any:
     """'openai:MODEL@URL' or 'ollama:MODEL@URL'."""
     from lcpersona.errors import RagError
-    from lcpersona.rag.backends import make_backend
+    from lcpersona.interpret.llm.backends import make_backend
 
     kind, _, rest = spec.partition(":")
     model, _, url = rest.partition("@")
@@ -1239,9 +1239,9 @@ def rag_generate(
     Configurations whose agents failed stay pending (a re-run tries them again) and make the
     exit code 1."""
     from lcpersona.files import prepare_output_dir
-    from lcpersona.rag.dataset import load_rag_dataset
-    from lcpersona.rag.embedder import default_embedder
-    from lcpersona.rag.generate import Generator, configurations
+    from lcpersona.interpret.llm.generate import Generator, configurations
+    from lcpersona.interpret.retrieval.dataset import load_rag_dataset
+    from lcpersona.interpret.retrieval.embedder import default_embedder
 
     prepare_output_dir(out, what="generation output folder")
     agents = [_agent(q, timeout) for q in question_agent] + [_agent(answer_agent, timeout),

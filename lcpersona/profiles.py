@@ -4,7 +4,7 @@ said, kept in SQLite under the cache folder (``$LCPERSONA_CACHE/profiles.sqlite`
 How a turn moves the profile (:func:`apply_turn`; steps: small 0.1, normal 0.2, large 0.4):
 
 - ``request``: sets the style and the interpreted intensity: the wording's X on the dial
-  (:func:`lcpersona.rag.levels.intensity_score`: "a tiny bit" 0.1, "a bit" 0.2, none 0.5,
+  (:func:`lcpersona.interpret.model.levels.intensity_score`: "a tiny bit" 0.1, "a bit" 0.2, none 0.5,
   "much" 0.8, "extremely" 0.9, "as fast as possible" 1.0), else its level's (L1 0.2, L2 0.5, L3 0.8);
   a request the interpreter refuses as uncertain changes nothing;
 - ``more`` / ``less``: intensity up / down within the style; below 0 an aggressive or
@@ -147,7 +147,7 @@ class ProfileStore:
 
     def __init__(self, path: str | Path | None = None) -> None:
         if path is None:
-            from lcpersona.rag.index import default_cache_dir
+            from lcpersona.interpret.cache import default_cache_dir
 
             path = default_cache_dir() / "profiles.sqlite"
         self.path = Path(path)
@@ -282,10 +282,10 @@ class ProfileStore:
 class TurnResult:
     """One turn of a passenger, taken: how it was read, and the profile entry it made."""
 
-    turn: Any  # lcpersona.rag.feedback.Turn
-    interpretation: Any  # lcpersona.rag.classifier.Interpretation | None (a request only)
+    turn: Any  # lcpersona.interpret.feedback.Turn
+    interpretation: Any  # lcpersona.interpret.model.classifier.Interpretation | None (a request only)
     entry: HistoryEntry
-    uncertain_reason: str = ""  # the text could not be read (lcpersona.rag.abstain): nothing changed
+    uncertain_reason: str = ""  # the text could not be read (lcpersona.interpret.rules.abstain): nothing changed
 
     @property
     def style(self) -> Style:
@@ -307,7 +307,7 @@ class TurnResult:
 
 def _classify(interpreter: Any, text: str, current: str) -> Any:
     """``interpreter``'s reading of ``text``; one that takes the passenger's ``current`` style
-    (:func:`lcpersona.rag.decision.decide`) never escalates from it on an uncertain answer."""
+    (:func:`lcpersona.interpret.model.decision.decide`) never escalates from it on an uncertain answer."""
     import inspect
 
     batch = getattr(interpreter, "classify_batch", None)
@@ -317,10 +317,10 @@ def _classify(interpreter: Any, text: str, current: str) -> Any:
 
 
 def take_turn(store: ProfileStore, passenger: str, text: str, *, interpreter: Any, recognizer: Any) -> TurnResult:
-    """Read ``text`` as a turn of ``passenger`` (request or feedback, :mod:`lcpersona.rag.feedback`),
+    """Read ``text`` as a turn of ``passenger`` (request or feedback, :mod:`lcpersona.interpret.feedback`),
     interpret a request with ``interpreter`` (any backend with ``classify``), and record it."""
-    from lcpersona.rag.abstain import check_text
-    from lcpersona.rag.feedback import Turn
+    from lcpersona.interpret.feedback import Turn
+    from lcpersona.interpret.rules.abstain import check_text
 
     check_passenger(passenger)
     reason = check_text(text)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from lcpersona.rag.index import default_cache_dir
+from lcpersona.interpret.cache import default_cache_dir
 
 # Derived model files (the fine-tuned MiniLM, optimised ONNX graphs) depend only on the data and the
 # code: every test, and every process a test starts, shares the user's copy even where a test gives

@@ -1,0 +1,66 @@
+"""Risk-asymmetric decisions: reading "calm" as "aggressive" is the error that matters.
+
+The classifier's calibrated probabilities p (over aggressive, normal, conservative) become a style
+by minimising the expected cost ``p @ COST``: the style j with the least sum_i p_i COST[i, j]. In
+:data:`COST` (rows: the passenger's meaning, columns: the answer) reading a normal or conservative
+request as aggressive costs :data:`RISKY_COST`; reading aggressive as conservative costs 2 (the car
+is slower and gentler than asked, with every margin kept); any other error costs 1. So
+"aggressive" is answered only when p(aggressive) is clearly above the others: with RISKY_COST 2
+and the rest split evenly, p(aggressive) must exceed 0.6.
+
+RISKY_COST was chosen on the grouped cross-validation of the RAG set (out-of-fold probabilities,
+calibrated), never on an evaluation set, by a stated rule: the largest cost whose accuracy stays
+within 1 point of the best. Measured (1633 commands, temperature 1.08): cost 1 gives 82.2 % with
+16.9 % of the non-aggressive commands answered aggressive, 1.5 gives 82.7 % / 11.7 % (the best
+accuracy), 2 gives 82.3 % / 7.9 %, 2.5 gives 80.6 % / 5.9 %, 3 gives 78.6 % / 5.1 %, 4 gives
+77.3 % / 3.1 %. A higher cost buys fewer risky answers with aggressive recall (90.2 % at cost 1,
+78.7 % at 2, 60.9 % at 4): docs/interpretation.md.
+
+An uncertain answer never escalates: :func:`decide` with the passenger's ``current`` style keeps
+it when the decided style is riskier (aggressive over normal over conservative) and the answer's
+probability is below :data:`ESCALATE_CONFIDENCE`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["COST", "ESCALATE_CONFIDENCE", "RISKY_COST", "RISK_ORDER", "decide", "expected_cost", "is_risky_error"]
+
+#: the styles from least to most risky
+RISK_ORDER: tuple[str, ...] = ("conservative", "normal", "aggressive")
+RISKY_COST = 2.0
+_CLASSES = ("aggressive", "normal", "conservative")
+#: COST[i, j]: the passenger meant _CLASSES[i], the answer is _CLASSES[j]
+COST = np.array([
+    [0.0, 1.0, 2.0],
+    [RISKY_COST, 0.0, 1.0],
+    [RISKY_COST, 1.0, 0.0],
+])  # fmt: skip
+#: below this probability, an answer riskier than the passenger's current style keeps the current one
+ESCALATE_CONFIDENCE = 0.6
+
+
+def expected_cost(p: npt.ArrayLike, classes: Sequence[str] = _CLASSES) -> npt.NDArray[np.float64]:
+    """Expected cost of each answer (in ``classes`` order) for probabilities ``p`` in that order."""
+    order = [_CLASSES.index(c) for c in classes]
+    cost = COST[np.ix_(order, order)]
+    return np.asarray(np.asarray(p, dtype=float) @ cost, dtype=np.float64)
+
+
+def decide(p: npt.ArrayLike, classes: Sequence[str] = _CLASSES, *, current: str | None = None) -> str:
+    """The style of least expected cost; with ``current``, never a riskier one on an uncertain answer."""
+    probs = np.asarray(p, dtype=float)
+    style = classes[int(np.argmin(expected_cost(probs, classes)))]
+    riskier = current is not None and RISK_ORDER.index(style) > RISK_ORDER.index(current)
+    if riskier and float(probs[list(classes).index(style)]) < ESCALATE_CONFIDENCE:
+        return str(current)
+    return style
+
+
+def is_risky_error(truth: str, answer: str) -> bool:
+    """A non-aggressive request answered aggressive."""
+    return truth != "aggressive" and answer == "aggressive"

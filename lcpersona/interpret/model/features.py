@@ -1,0 +1,118 @@
+"""Hand-made lexical cues of the three styles, with negation and "too ..." complaints.
+
+Sentence embeddings place "drive faster" and "drive slower" close together; these cue counts give
+the learned head the direction. Each token is matched by prefix against small cue lists (less a
+few words that only start like a cue, :data:`NOT_CUES`); a negator flips the cues in its scope
+(:mod:`lcpersona.interpret.rules.negation`), and "too <speed word>" ("too fast", "too timid"), "slow
+<traffic>" or the rhetorical question "could you (possibly) go any slower?" is a complaint that
+asks for the opposite.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from lcpersona.interpret.rules.constraints import parse_constraints
+from lcpersona.interpret.rules.negation import negated_positions
+
+__all__ = ["CUE_NAMES", "cue_features"]
+
+FAST = ("aggress", "agress", "sport", "fast", "quick", "speed", "hurr", "rush", "accelerat", "dynamic",
+        "assertive", "decisive", "sharp", "snapp", "brisk", "rac", "zoom", "asap", "late", "urgent", "emergenc",
+        "floor", "push", "hard", "risk", "bold", "swift", "pace", "step on", "move it", "energ", "lively", "punch",
+        "thrill", "excit", "adrenalin", "flat out")  # fmt: skip
+#: Words for driving too slowly: a complaint whether or not negated ("you're dawdling", "don't
+#: dawdle", "no need to tiptoe around" all ask for more pace): counted as ``too_slow``.
+DAWDLE = ("timid", "sluggish", "snail", "crawl", "dawdl", "tiptoe", "hesitant", "hang about", "hanging about",
+          "faff", "pussyfoot", "dither")  # fmt: skip
+SLOW = ("slow", "careful", "caution", "cautious", "gentl", "calm", "smooth", "soft", "comfort", "relax", "eas",
+        "safe", "defensiv", "patient", "abrupt", "jerk", "scar", "sick", "nause", "queas", "dizz", "nervous",
+        "anxious", "afraid", "fragil", "delicat", "sleep", "asleep", "nap", "baby", "pregnan", "ice", "icy",
+        "fog", "rain", "snow", "slipp", "elderly", "grandm", "grandp", "spill", "terrif", "fright", "peace",
+        "tone it down", "chill", "hurt", "injur", "surgery", "pain", "lazi", "lazy", "leisur", "hold back",
+        "holding back")  # fmt: skip
+NORMAL = ("normal", "regular", "standard", "usual", "default", "moderat", "balanc", "average", "typical",
+          "ordinar", "middle", "medium", "in between", "routine", "as always", "everyday", "on time", "on schedule",
+          "sensibl", "reasonabl", "steady", "cruis", "unremarkabl", "unexceptional")  # fmt: skip
+#: Words that start like a cue but name no speed or care ("hardly", "later", "east", "painting").
+NOT_CUES = {"hardly", "hardware", "later", "lately", "latest", "latex", "rack", "racks", "racket", "rackets",
+            "east", "eastern", "easter", "eastbound", "easily", "paint", "paints", "painting", "paintings",
+            "painter", "napkin", "napkins", "scarf", "scarves", "software", "terrific", "icon", "icons"}  # fmt: skip
+CUE_NAMES: tuple[str, ...] = (
+    "fast", "slow", "normal", "not_fast", "not_slow", "not_normal", "too_fast", "too_slow",
+    "stated_max", "stated_speed",
+)  # fmt: skip
+#: "too <one of these>" is a complaint about speed that asks for the opposite ("too fast", "too timid").
+FAST_LITERAL = ("fast", "quick", "aggress", "sharp", "sport", "hard", "rough", "rush", "hast")
+SLOW_LITERAL = ("slow", "gentl", "careful", "cautious", "timid", "soft", "calm", "sluggish", "hesitant", "polite")
+#: "slow <one of these>" describes other traffic: a complaint about being held up.
+OTHERS = {"traffic", "cars", "car", "drivers", "driver", "truck", "trucks", "lorry", "lorries", "van", "vans",
+          "vehicles", "people", "guy", "guys", "ones", "bus", "buses", "caravan", "tractor"}  # fmt: skip
+
+_TOKEN = re.compile(r"[a-z']+|[,.!?;]")
+_LISTS = (("dawdle", DAWDLE), ("fast", FAST), ("slow", SLOW), ("normal", NORMAL))
+
+
+def _cues(tokens: list[str], text: str) -> tuple[list[tuple[int, str]], set[int]]:
+    found: list[tuple[int, str]] = []
+    for i, tok in enumerate(tokens):
+        if tok in NOT_CUES:
+            continue
+        for name, stems in _LISTS:
+            if any(" " not in s and tok.startswith(s) for s in stems):
+                found.append((i, name))
+                break
+    for name, stems in _LISTS:
+        for s in stems:
+            if " " in s:
+                for m in re.finditer(re.escape(s), text):
+                    found.append((len(_TOKEN.findall(text[: m.start()])), name))
+    return found, negated_positions(tokens)
+
+
+def _rhetorical_any(tokens: list[str], i: int) -> bool:
+    """Token ``i`` is the comparative of a rhetorical "any <comparative>" ("any slower", "any more
+    carefully")."""
+    prev = tokens[max(i - 2, 0) : i]
+    return bool(prev) and (prev[-1] == "any" or prev == ["any", "more"])
+
+
+def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
+    """(n, 10) counts: fast, slow, normal cues; the same negated; "too" + fast / slow cue; and
+    whether the text states a maximum speed (or keeping to the limit) and a target or minimum speed
+    (:mod:`lcpersona.interpret.rules.constraints`)."""
+    out = np.zeros((len(texts), len(CUE_NAMES)))
+    for row, raw in enumerate(texts):
+        said = parse_constraints(raw)
+        out[row, CUE_NAMES.index("stated_max")] = float(said.keep_to_limit or said.max_speed_kmh == said.max_speed_kmh)
+        out[row, CUE_NAMES.index("stated_speed")] = float(
+            said.target_speed_kmh == said.target_speed_kmh or said.min_speed_kmh == said.min_speed_kmh
+        )
+        text = raw.lower().replace("\u2019", "'")  # a typographic apostrophe: "don’t" is "don't"
+        tokens = _TOKEN.findall(text)
+        found, negated = _cues(tokens, text)
+        question = text.rstrip().endswith("?")
+        for i, name in found:
+            tok = tokens[i] if i < len(tokens) else ""
+            too = i > 0 and tokens[i - 1] == "too" and i not in negated
+            # the sarcastic "could you go any slower?"; "can you go any faster?" is read as the request it
+            # usually is, and "don't go any slower" is a negated request
+            rhetorical = question and i not in negated and _rhetorical_any(tokens, i) and tok.startswith(SLOW_LITERAL)
+            if too and tok.startswith(FAST_LITERAL):
+                out[row, CUE_NAMES.index("too_fast")] += 1
+            elif (
+                name == "dawdle"
+                or rhetorical
+                or (too and tok.startswith(SLOW_LITERAL))
+                or (name == "slow" and i + 1 < len(tokens) and tokens[i + 1] in OTHERS)
+            ):
+                out[row, CUE_NAMES.index("too_slow")] += 1
+            elif i in negated:
+                out[row, CUE_NAMES.index(f"not_{name}")] += 1
+            else:
+                out[row, CUE_NAMES.index(name)] += 1
+    return out
