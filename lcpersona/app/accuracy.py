@@ -28,7 +28,7 @@ class AccuracyRequest:
 def feedback_accuracy(out: str) -> Outcome:
     """The feedback-turn recogniser on its eval and blind sets (feedback_eval.json in ``out``)."""
     from lcpersona.files import atomic_write_text, prepare_output_dir
-    from lcpersona.rag.feedback import FeedbackRecognizer, evaluate_feedback
+    from lcpersona.interpret.feedback import FeedbackRecognizer, evaluate_feedback
 
     d = prepare_output_dir(out, what="evaluation output folder")
     rec = FeedbackRecognizer()
@@ -56,8 +56,8 @@ def accuracy(req: AccuracyRequest) -> Outcome:
     """Accuracy, level accuracy and risky errors per mode and set (``data["rows"]``)."""
     from lcpersona.errors import RagError
     from lcpersona.files import prepare_output_dir
-    from lcpersona.rag.dataset import ALL_SETS, load_eval_set
-    from lcpersona.rag.evaluate import evaluate_set, format_table, write_results
+    from lcpersona.interpret.evaluate import evaluate_set, format_table, write_results
+    from lcpersona.interpret.retrieval.dataset import ALL_SETS, load_eval_set
 
     spec = req.interpreter
     modes = req.modes

@@ -71,7 +71,7 @@ def check_mode(backend: str, mode: str) -> str:
 def make_interpreter(spec: InterpreterSpec, *, single: bool = False) -> Any:
     """The classifier ``spec`` names (embedded needs no server). ``single``: one command, then the
     process ends, so the embedded classifier holds one MiniLM at a time (``low_memory``)."""
-    from lcpersona.rag.classifier import (
+    from lcpersona.interpret.model.classifier import (
         EmbeddedClassifier,
         RetrievalVoteClassifier,
         ZeroShotEmbeddingClassifier,
@@ -85,8 +85,8 @@ def make_interpreter(spec: InterpreterSpec, *, single: bool = False) -> Any:
         if mode == "retrieval":
             return RetrievalVoteClassifier(k=spec.k)
         return EmbeddedClassifier(k=spec.k, low_memory=single)
-    from lcpersona.rag.backends import make_backend
-    from lcpersona.rag.llm import LLMClassifier
+    from lcpersona.interpret.llm.backends import make_backend
+    from lcpersona.interpret.llm.classifier import LLMClassifier
 
     chat = make_backend(spec.backend, base_url=spec.base_url, model=spec.model, timeout=spec.timeout)
     # the paper's retrieval (frozen MiniLM) for the prompts; the embedded classifier only as the fallback
@@ -116,7 +116,7 @@ def read_commands(path: str | Path) -> list[str]:
     is checked (empty, too long) before any model loads, its line named."""
     from lcpersona.errors import RagError
     from lcpersona.files import parse_json, read_csv, read_text
-    from lcpersona.rag.abstain import check_command
+    from lcpersona.interpret.rules.abstain import check_command
 
     p = Path(path)
     raw = read_text(p, what="the command file", error=RagError)
@@ -145,8 +145,8 @@ def read_commands(path: str | Path) -> list[str]:
 
 def passenger_turn(passenger: str, text: str, spec: InterpreterSpec) -> Any:
     """Take one turn of a passenger (request or feedback) and record it in their profile."""
+    from lcpersona.interpret.feedback import FeedbackRecognizer
     from lcpersona.profiles import ProfileStore, check_passenger, take_turn
-    from lcpersona.rag.feedback import FeedbackRecognizer
 
     check_passenger(passenger)
     with ProfileStore() as store:  # checked first: an unwritable profile store fails before any model loads
@@ -202,7 +202,7 @@ def classify(req: ClassifyRequest) -> Outcome:
     batch one object per command (``data["results"]``)."""
     from lcpersona.errors import RagError
     from lcpersona.files import atomic_write_text, check_output_file
-    from lcpersona.rag.abstain import check_command
+    from lcpersona.interpret.rules.abstain import check_command
 
     spec = req.interpreter
     if req.passenger is not None:

@@ -66,7 +66,7 @@ def import_apollo(directory: str) -> Outcome:
 def export_rag(out: str) -> Outcome:
     """The shipped RAG dataset (and nothing else) as JSONL."""
     from lcpersona.files import atomic_write_text, check_output_file
-    from lcpersona.rag.dataset import load_rag_dataset
+    from lcpersona.interpret.retrieval.dataset import load_rag_dataset
 
     check_output_file(out)
     items = load_rag_dataset()
@@ -108,7 +108,7 @@ def profile_reset(passenger: str) -> Outcome:
 def _agent(spec: str, timeout: float) -> Any:
     """'openai:MODEL@URL' or 'ollama:MODEL@URL'."""
     from lcpersona.errors import RagError
-    from lcpersona.rag.backends import make_backend
+    from lcpersona.interpret.llm.backends import make_backend
 
     kind, _, rest = spec.partition(":")
     model, _, url = rest.partition("@")
@@ -136,9 +136,9 @@ def generate(req: GenerateRequest) -> Outcome:
     stay pending: a re-run tries them again)."""
     from lcpersona.app.classify import close
     from lcpersona.files import prepare_output_dir
-    from lcpersona.rag.dataset import load_rag_dataset
-    from lcpersona.rag.embedder import default_embedder
-    from lcpersona.rag.generate import Generator, configurations
+    from lcpersona.interpret.llm.generate import Generator, configurations
+    from lcpersona.interpret.retrieval.dataset import load_rag_dataset
+    from lcpersona.interpret.retrieval.embedder import default_embedder
 
     prepare_output_dir(req.out, what="generation output folder")
     agents = [_agent(q, req.timeout) for q in req.question_agents]

@@ -128,7 +128,7 @@ class Scenario:
 
     def with_reference_speed(self, kmh: float) -> Scenario:
         """This scenario with the ego cruising at ``kmh`` [km/h] (a speed the passenger stated,
-        :meth:`lcpersona.rag.constraints.SpeedConstraints.reference`, already capped at the legal
+        :meth:`lcpersona.interpret.rules.constraints.SpeedConstraints.reference`, already capped at the legal
         limit): the cruise speed becomes ``kmh`` and the start speed is no higher, so that a stated
         maximum holds from the first step; a faster reference is reached by the planner."""
         from dataclasses import replace
