@@ -141,7 +141,8 @@ class Case:
         head = self.argv[0] if self.argv else ""
         if head in groups and len(self.argv) > 1 and self.argv[1] in groups[head]:
             return f"{head} {self.argv[1]}"
-        known = {"presets", "plan", "demo", "drive", "sweep", "sensitivity", "evaluate", "stress", "classify", "eval"}
+        known = {"presets", "plan", "demo", "drive", "sweep", "sensitivity", "evaluate", "stress", "classify"}
+        known |= {"accuracy", "eval"}
         return head if head in known else "(top-level)"
 
 
@@ -558,7 +559,7 @@ def stress_argv(*extra: str) -> list[str]:
 
 
 def acc_argv(*extra: str) -> list[str]:
-    return ["eval", "--limit", "1", "--sets", "explicit", "--modes", "supervised", *extra]
+    return ["accuracy", "--limit", "1", "--sets", "explicit", "--modes", "supervised", *extra]
 
 
 #: commands that read a style table (--table FILE): argv, and whether an accepted run is cheap
@@ -583,8 +584,8 @@ FOLDER_OUTS: dict[str, list[str]] = {
     "sensitivity": sens_argv("--out"),
     "evaluate": eval_argv("--out"),
     "stress": stress_argv("--out"),
-    "eval": acc_argv("--out"),
-    "eval-feedback": ["eval", "--feedback", "--out"],
+    "accuracy": acc_argv("--out"),
+    "eval-feedback": ["accuracy", "--feedback", "--out"],
     "rag-generate": [
         "rag",
         "generate",
@@ -919,13 +920,15 @@ def url_cases(base: Base) -> list[Case]:
     hosts: dict[str, Callable[[str], list[str]]] = {
         "classify": lambda u: ["classify", "hurry up", "--backend", "openai", "--base-url", u, "--timeout", "1"],
         "drive": lambda u: ["drive", "--command", "hurry up", "--backend", "openai", "--base-url", u],
-        "eval": lambda u: acc_argv("--backend", "openai", "--modes", "zero-shot", "--base-url", u, "--timeout", "1"),
+        "accuracy": lambda u: acc_argv(
+            "--backend", "openai", "--modes", "zero-shot", "--base-url", u, "--timeout", "1"
+        ),
     }
     for cmd, host in hosts.items():
         s = base.secret()
         c.append(Case(f"{cmd}:url-userinfo-no-scheme", host(f"fuzz:{s}@{base.closed}/v1"), secret=s))
         s = base.secret()
-        expect = "either" if cmd == "eval" else "error"  # eval may score a failing server's answers as wrong
+        expect = "either" if cmd == "accuracy" else "error"  # accuracy may score a failing server's answers as wrong
         s = base.secret()
         c.append(
             Case(f"{cmd}:url-userinfo-closed-port", host(f"http://fuzz:{s}@{base.closed}/v1"), secret=s, expect=expect)

@@ -190,3 +190,30 @@ def test_the_interpreter_rooms_import_in_one_direction() -> None:
         if (a := _room(m)) and (b := _room(t)) and a != b and b not in ROOMS[a]
     )
     assert not wrong, "imports against the rooms' direction (docs/interpretation.md, Rooms):\n" + "\n".join(wrong)
+
+
+def _long_functions(path: Path, limit: int) -> list[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            first = min([node.lineno, *(d.lineno for d in node.decorator_list)])
+            if (n := (node.end_lineno or node.lineno) - first + 1) > limit:
+                out.append(f"{node.name}: {n} lines")
+    return out
+
+
+def test_the_cli_is_a_thin_layer_over_the_application() -> None:
+    cli = ROOT / "cli.py"
+    assert len(cli.read_text(encoding="utf-8").splitlines()) <= 500
+    assert _long_functions(cli, 60) == []
+    # the commands call the application layer; the orchestration (interpreters, tables, simulators,
+    # runners) is not imported by the CLI itself
+    graph = import_graph()
+    direct = {t for t in graph["lcpersona.cli"] if not t.startswith(("lcpersona.app", "lcpersona.cli_support"))}
+    assert direct <= {"lcpersona", "lcpersona.errors"}, sorted(direct)
+
+
+def test_no_module_is_over_600_lines() -> None:
+    long = {str(p.relative_to(ROOT)): n for p in ROOT.rglob("*.py") if (n := len(p.read_text().splitlines())) > 600}
+    assert long == {}

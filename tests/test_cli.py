@@ -127,3 +127,14 @@ def test_an_output_folder_given_with_a_slash_is_named_with_one(tmp_path: Path) -
     res = runner.invoke(app, ["export", "apollo", "--style", "normal", "--level", "L2", "--out", out])
     assert res.exit_code == 0, res.output
     assert res.output.splitlines()[0] == f"normal L2 (table paper) -> Apollo 9.0 config under {tmp_path}/apollo/:"
+
+
+def test_eval_is_a_hidden_alias_of_accuracy(tmp_path: Path) -> None:
+    top = runner.invoke(app, ["--help"]).output
+    assert "accuracy" in top and not any(line.split()[:1] == ["eval"] for line in top.splitlines())
+    # the old name still runs the same command (here: its one-line refusal of an empty --sets)
+    for name in ("accuracy", "eval"):
+        res = runner.invoke(app, [name, "--sets", ",", "--out", str(tmp_path / name)])
+        assert res.exit_code == 2 and res.output == "Error: --sets ',' names no set; allowed: " + (
+            "explicit, mixed, implicit, holdout, independent, independent2.\n"
+        )

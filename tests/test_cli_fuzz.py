@@ -241,11 +241,11 @@ CASES: list[Case] = [
     ("drive password without a scheme", lambda t: ["drive", "--command", "hurry", "--backend", "openai",
                                                    "--base-url", "bob:hunter2@host:8080"], "'***@host:8080'"),
     # ------------------------------------------------------------------- eval
-    ("no sets", lambda t: ["eval", "--sets", ",", "--out", str(t / "e")], "names no set"),
-    ("no modes", lambda t: ["eval", "--modes", " , ", "--out", str(t / "e")], "names no mode"),
-    ("unknown set leaves no folder", lambda t: ["eval", "--sets", "foo", "--out", str(t / "e" / "f")],
+    ("no sets", lambda t: ["accuracy", "--sets", ",", "--out", str(t / "e")], "names no set"),
+    ("no modes", lambda t: ["accuracy", "--modes", " , ", "--out", str(t / "e")], "names no mode"),
+    ("unknown set leaves no folder", lambda t: ["accuracy", "--sets", "foo", "--out", str(t / "e" / "f")],
      "Unknown evaluation set 'foo'"),
-    ("eval out is a file", lambda t: ["eval", "--out", _file(t, "f", b"x")], "is an existing file"),
+    ("eval out is a file", lambda t: ["accuracy", "--out", _file(t, "f", b"x")], "is an existing file"),
     # -------------------------------------------------------------------- rag
     ("export into /proc", lambda t: ["rag", "export", "--out", "/proc/lcp/r.jsonl"], "does not exist"),
     ("export onto a folder", lambda t: ["rag", "export", "--out", str(t / "dir.json")], "is an existing folder"),

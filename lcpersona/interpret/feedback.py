@@ -15,7 +15,7 @@ commands outside the feedback situations as requests, its aggressive / conservat
 commands as livelier / calmer). The step size comes from the wording (:func:`step_cue`): small
 ("a bit", "slightly", "a touch") 0.1, large ("much", "a lot", "way", "far") 0.4, else 0.2 of
 intensity. ``data/feedback/feedback_eval.txt`` was written before this model and is only
-evaluated (``lcpersona eval --feedback``, docs/personalisation.md).
+evaluated (``lcpersona accuracy --feedback``, docs/personalisation.md).
 """
 
 from __future__ import annotations

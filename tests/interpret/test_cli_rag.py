@@ -105,8 +105,8 @@ def test_llm_down_without_and_with_fallback(env: dict[str, str]) -> None:
     assert out["style"] == "aggressive"
 
 
-def test_eval_writes_the_table_and_confusions(env: dict[str, str], tmp_path: Path) -> None:
-    res = runner.invoke(app, ["eval", "--out", str(tmp_path), "--json"], env=env)
+def test_accuracy_writes_the_table_and_confusions(env: dict[str, str], tmp_path: Path) -> None:
+    res = runner.invoke(app, ["accuracy", "--out", str(tmp_path), "--json"], env=env)
     assert res.exit_code == 0, res.output
     rows = json.loads(res.output.strip().splitlines()[-1])
     acc = {(r["set"], r["mode"]): r["accuracy"] for r in rows}
@@ -176,7 +176,7 @@ def test_eval_text_keeps_the_embedded_rows_apart_from_the_papers_layout() -> Non
 def test_levels_against_the_always_L2_baseline(env: dict[str, str], tmp_path: Path) -> None:
     sets = "explicit,mixed,implicit,holdout,independent"
     res = runner.invoke(
-        app, ["eval", "--sets", sets, "--modes", "supervised", "--json", "--out", str(tmp_path)], env=env
+        app, ["accuracy", "--sets", sets, "--modes", "supervised", "--json", "--out", str(tmp_path)], env=env
     )
     assert res.exit_code == 0, res.output
     rows = {r["set"]: r for r in json.loads(res.stdout)}

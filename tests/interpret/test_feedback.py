@@ -98,7 +98,9 @@ def test_eval_feedback_cli_reports_both_sets(tmp_path: Path, index_dir: Path) ->
     from lcpersona.cli import app
 
     res = CliRunner().invoke(
-        app, ["eval", "--feedback", "--json", "--out", str(tmp_path / "fb")], env={"LCPERSONA_CACHE": str(index_dir)}
+        app,
+        ["accuracy", "--feedback", "--json", "--out", str(tmp_path / "fb")],
+        env={"LCPERSONA_CACHE": str(index_dir)},
     )
     assert res.exit_code == 0, res.output
     scores = json.loads(res.stdout)

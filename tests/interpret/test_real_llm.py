@@ -162,7 +162,7 @@ def test_a_batch_with_concurrency_4_against_the_real_server(server: str, index_d
     assert all(r["backend"] == f"openai:gemma3-270m@{server} (rag)" for r in rows)
     res = CliRunner().invoke(
         app,
-        ["eval", "--backend", "openai", "--base-url", server, "--model", "gemma3-270m", "--sets", "implicit",
+        ["accuracy", "--backend", "openai", "--base-url", server, "--model", "gemma3-270m", "--sets", "implicit",
          "--limit", "6", "--json", "--out", str(tmp_path / "ev"), "--timeout", "120"],
         env=env,
     )  # fmt: skip
