@@ -146,6 +146,27 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         raise
 
 
+@contextlib.contextmanager
+def exclusive_lock(path: str | Path) -> Iterator[bool]:
+    """Hold an exclusive advisory lock (``flock``) on the file ``path`` for the block, waiting for
+    another process that holds it: two processes that would build the same cached artefact build it
+    once, the second loads what the first wrote. Yields False (and locks nothing) where the lock file
+    cannot be made, such as an unwritable cache, so a cache problem never stops the work."""
+    import fcntl
+
+    try:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError:
+        yield False
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield True
+    finally:
+        os.close(fd)  # closing the descriptor releases the lock
+
+
 def _unlink(p: Path) -> None:
     with contextlib.suppress(OSError):
         p.unlink()

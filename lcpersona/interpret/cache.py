@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from lcpersona.errors import OutputError, RagError
-from lcpersona.files import atomic_write_text, prepare_output_dir
+from lcpersona.files import atomic_write_text, exclusive_lock, prepare_output_dir
 
 __all__ = ["cached", "default_cache_dir", "model_cache_dir", "warn_not_cached"]
 
@@ -51,21 +51,24 @@ def cached(
     """The artefact cached as ``folder/<stem><suffix>`` with ``folder/<stem>.json`` describing it:
     ``load(path)`` when the description equals ``want`` (None or an exception from it: damaged),
     else ``build()``, written by ``save(value, path)`` and then its description (last, so a
-    description always belongs to a whole file). An unwritable cache costs only the rebuild."""
+    description always belongs to a whole file). An unwritable cache costs only the rebuild. The
+    check and the build hold ``folder/<stem>.lock`` (:func:`~lcpersona.files.exclusive_lock`), so
+    processes started together (parallel tests, two commands) build an artefact once."""
     meta_path, data_path = folder / f"{stem}.json", folder / f"{stem}{suffix}"
-    try:
-        if json.loads(meta_path.read_text(encoding="utf-8")) == want:
-            value = load(data_path)
-            if value is not None:
-                return value
-    except (OSError, ValueError, KeyError, EOFError, RagError, zipfile.BadZipFile):
-        pass  # missing, stale or damaged: build again
-    value = build()
-    try:
-        prepare_output_dir(folder, what="cache folder")
-        meta_path.unlink(missing_ok=True)
-        save(value, data_path)
-        atomic_write_text(meta_path, json.dumps(want))
-    except (OutputError, OSError, RuntimeError) as exc:
-        warn_not_cached(what, exc)
-    return value
+    with exclusive_lock(folder / f"{stem}.lock"):  # another process building it: wait, then load its copy
+        try:
+            if json.loads(meta_path.read_text(encoding="utf-8")) == want:
+                value = load(data_path)
+                if value is not None:
+                    return value
+        except (OSError, ValueError, KeyError, EOFError, RagError, zipfile.BadZipFile):
+            pass  # missing, stale or damaged: build again
+        value = build()
+        try:
+            prepare_output_dir(folder, what="cache folder")
+            meta_path.unlink(missing_ok=True)
+            save(value, data_path)
+            atomic_write_text(meta_path, json.dumps(want))
+        except (OutputError, OSError, RuntimeError) as exc:
+            warn_not_cached(what, exc)
+        return value
