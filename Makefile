@@ -38,7 +38,7 @@ lint: setup
 	$(BIN)/mypy
 
 test: lint llm
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --durations=10
 
 bench: setup
 	$(BIN)/python benchmarks/planning.py
