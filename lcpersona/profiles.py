@@ -147,7 +147,7 @@ class ProfileStore:
 
     def __init__(self, path: str | Path | None = None) -> None:
         if path is None:
-            from lcpersona.interpret.cache import default_cache_dir
+            from lcpersona.cache import default_cache_dir
 
             path = default_cache_dir() / "profiles.sqlite"
         self.path = Path(path)

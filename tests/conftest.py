@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from lcpersona.interpret.cache import default_cache_dir
+from lcpersona.cache import default_cache_dir
 
 # Derived model files (the fine-tuned MiniLM, optimised ONNX graphs) depend only on the data and the
 # code: every test, and every process a test starts, shares the user's copy even where a test gives

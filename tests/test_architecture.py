@@ -21,12 +21,11 @@ ROOT = Path(lcpersona.__file__).resolve().parent
 
 #: The rooms of lcpersona.interpret and what each may import of the others (the dependency direction).
 ROOMS: dict[str, set[str]] = {
-    "cache": set(),
     "rules": set(),
-    "retrieval": {"cache"},
-    "model": {"cache", "rules", "retrieval"},
+    "retrieval": set(),
+    "model": {"rules", "retrieval"},
     "llm": {"rules", "retrieval", "model"},
-    "feedback": {"cache", "rules", "retrieval", "model"},
+    "feedback": {"rules", "retrieval", "model"},
     "evaluate": {"retrieval", "model"},
 }
 

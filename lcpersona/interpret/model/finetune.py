@@ -168,10 +168,10 @@ def tuned_embedder(
     progress: Callable[[int, int, float], None] | None = _progress_to_stderr,
 ) -> OnnxMiniLMEmbedder:  # fmt: skip
     """The embedder of MiniLM fine-tuned on ``texts``/``labels``: from ``cache_dir/tuned`` (default:
-    :func:`~lcpersona.interpret.cache.model_cache_dir`), or tuned and exported now and cached there
-    (:func:`lcpersona.interpret.cache.cached`)."""
+    :func:`~lcpersona.cache.model_cache_dir`), or tuned and exported now and cached there
+    (:func:`lcpersona.cache.cached`)."""
+    from lcpersona.cache import cached, model_cache_dir
     from lcpersona.files import atomic_path
-    from lcpersona.interpret.cache import cached, model_cache_dir
 
     key = tuning_key(texts, labels, seed)
     digest = hashlib.sha256(repr(sorted(key.items())).encode()).hexdigest()[:12]

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from lcpersona.cache import cached, default_cache_dir
 from lcpersona.errors import RagError
-from lcpersona.interpret.cache import cached, default_cache_dir
 from lcpersona.interpret.retrieval.embedder import embedder_tag
 
 __all__ = ["CUE_WEIGHT", "C_EMBED", "C_TFIDF", "EMBED_WEIGHT", "CompiledHeads", "TwoHeads", "cached_heads", "model_key"]
@@ -241,7 +241,7 @@ def model_key(texts: Sequence[str], labels: Sequence[str], **settings: Any) -> d
 
 def cached_heads(name: str, key: dict[str, Any], fit: Any, cache_dir: str | Path | None = None) -> CompiledHeads:
     """The compiled heads cached as ``cache_dir/<name>-<embedder>.npz`` under ``key``
-    (:func:`lcpersona.interpret.cache.cached`); ``fit()`` (returning a fitted :class:`TwoHeads`) runs
+    (:func:`lcpersona.cache.cached`); ``fit()`` (returning a fitted :class:`TwoHeads`) runs
     only when the cache is missing, stale or damaged."""
     folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     tag = embedder_tag(str(key.get("embedder", "")))

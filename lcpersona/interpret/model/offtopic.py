@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lcpersona.interpret.cache import cached, default_cache_dir
+from lcpersona.cache import cached, default_cache_dir
 from lcpersona.interpret.model.heads import CompiledHeads, TwoHeads, model_key
 from lcpersona.interpret.retrieval.embedder import Embedder, embedder_tag
 from lcpersona.interpret.retrieval.index import RagIndex

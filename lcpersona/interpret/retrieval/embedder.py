@@ -20,9 +20,9 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from lcpersona.cache import cached, default_cache_dir, model_cache_dir, warn_not_cached
 from lcpersona.errors import RagError
 from lcpersona.files import atomic_path
-from lcpersona.interpret.cache import cached, default_cache_dir, model_cache_dir, warn_not_cached
 
 __all__ = [
     "EMBEDDERS", "Embedder", "MiniLMEmbedder", "OnnxMiniLMEmbedder", "cached_embeddings", "default_embedder",
@@ -260,7 +260,7 @@ def cached_embeddings(
     texts: Sequence[str], embedder: Embedder, name: str, cache_dir: str | Path | None = None
 ) -> Matrix:
     """``embedder.encode(texts)``, kept in ``cache_dir/<name>-<embedder>.npy``
-    (:func:`~lcpersona.interpret.cache.cached`, keyed by the texts' hash and the embedder) so later
+    (:func:`~lcpersona.cache.cached`, keyed by the texts' hash and the embedder) so later
     starts skip the encoding."""
     import hashlib
 

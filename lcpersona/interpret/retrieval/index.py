@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from lcpersona.cache import default_cache_dir, warn_not_cached
 from lcpersona.errors import OutputError, RagError
 from lcpersona.files import atomic_path, atomic_write_text, prepare_output_dir
-from lcpersona.interpret.cache import default_cache_dir, warn_not_cached
 from lcpersona.interpret.retrieval.dataset import Command, dataset_hash
 from lcpersona.interpret.retrieval.embedder import Embedder, Matrix, embedder_tag
 

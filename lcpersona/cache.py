@@ -1,6 +1,7 @@
-"""The cache folder of the interpreter's derived files (indexes, fitted heads, embeddings, tuned
-models): where it is, and one way to keep an artefact in it under a key, rebuilt when the key
-changed or the file is damaged, and built in memory when the folder cannot be written."""
+"""The cache folder of lcpersona's derived files (the interpreter's indexes, fitted heads,
+embeddings and tuned models; the passenger profiles' database): where it is, and one way to keep
+an artefact in it under a key, rebuilt when the key changed or the file is damaged, built once
+when processes ask at the same time, and built in memory when the folder cannot be written."""
 
 from __future__ import annotations
 

@@ -6,12 +6,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lcpersona.interpret.cache import cached
+from lcpersona.cache import cached
 
 BUILDER = """
 import sys, time
 from pathlib import Path
-from lcpersona.interpret.cache import cached
+from lcpersona.cache import cached
 
 folder, log = Path(sys.argv[1]), Path(sys.argv[2])
 
