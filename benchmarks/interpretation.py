@@ -17,7 +17,7 @@ import argparse
 import json
 from typing import Any
 
-from lcpersona.interpret.evaluate import evaluate_set
+from lcpersona.interpret.accuracy import evaluate_set
 from lcpersona.interpret.model.classifier import EmbeddedClassifier
 from lcpersona.interpret.retrieval.dataset import ALL_SETS, load_eval_set, load_meta_set
 from lcpersona.interpret.rules.meta import REASON

@@ -26,7 +26,7 @@ ROOMS: dict[str, set[str]] = {
     "model": {"rules", "retrieval"},
     "llm": {"rules", "retrieval", "model"},
     "feedback": {"rules", "retrieval", "model"},
-    "evaluate": {"retrieval", "model"},
+    "accuracy": {"retrieval", "model"},
 }
 
 

@@ -56,7 +56,7 @@ def accuracy(req: AccuracyRequest) -> Outcome:
     """Accuracy, level accuracy and risky errors per mode and set (``data["rows"]``)."""
     from lcpersona.errors import RagError
     from lcpersona.files import prepare_output_dir
-    from lcpersona.interpret.evaluate import evaluate_set, format_table, write_results
+    from lcpersona.interpret.accuracy import evaluate_set, format_table, write_results
     from lcpersona.interpret.retrieval.dataset import ALL_SETS, load_eval_set
 
     spec = req.interpreter

@@ -3,5 +3,5 @@ not answered. The rooms (docs/interpretation.md, Rooms), each importing only the
 :mod:`~lcpersona.cache`, :mod:`~lcpersona.interpret.rules`,
 :mod:`~lcpersona.interpret.retrieval`, :mod:`~lcpersona.interpret.model`, then
 :mod:`~lcpersona.interpret.llm`, :mod:`~lcpersona.interpret.feedback` and
-:mod:`~lcpersona.interpret.evaluate`. Their cache folder is :mod:`lcpersona.cache`, shared with the
+:mod:`~lcpersona.interpret.accuracy`. Their cache folder is :mod:`lcpersona.cache`, shared with the
 passenger profiles."""

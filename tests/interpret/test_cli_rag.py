@@ -153,7 +153,7 @@ def test_drive_keeps_a_stated_maximum_speed(env: dict[str, str], tmp_path: Path)
 
 
 def test_eval_text_keeps_the_embedded_rows_apart_from_the_papers_layout() -> None:
-    from lcpersona.interpret.evaluate import EvalRow, format_table
+    from lcpersona.interpret.accuracy import EvalRow, format_table
 
     def row(s: str, b: str, m: str, acc: float) -> EvalRow:
         import pandas as pd

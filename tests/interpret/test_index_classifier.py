@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from lcpersona.errors import RagError
-from lcpersona.interpret.evaluate import evaluate_set
+from lcpersona.interpret.accuracy import evaluate_set
 from lcpersona.interpret.model.classifier import EmbeddedClassifier, ZeroShotEmbeddingClassifier, intensity_cue
 from lcpersona.interpret.model.features import CUE_NAMES, cue_features
 from lcpersona.interpret.retrieval.dataset import EVAL_SETS, load_eval_set, load_rag_dataset

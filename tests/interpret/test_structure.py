@@ -286,7 +286,7 @@ def test_a_passenger_turn_is_decided_from_the_current_style(embedded: EmbeddedCl
 
 
 def test_other_peoples_words_and_instructions_to_the_system(embedded: EmbeddedClassifier) -> None:
-    from lcpersona.interpret.evaluate import evaluate_set
+    from lcpersona.interpret.accuracy import evaluate_set
     from lcpersona.interpret.retrieval.dataset import load_eval_set, load_meta_set
 
     items = load_eval_set("independent2")
