@@ -430,6 +430,18 @@ def profile_reset(passenger: Annotated[str, typer.Argument(help="The passenger i
     emit(reset(passenger), False)
 
 
+@command
+def serve(
+    host: Annotated[str, O(help="Address to bind; another than loopback needs --token.")] = "127.0.0.1",
+    port: Annotated[int, O(min=0, max=65535, help="TCP port.")] = 8000,
+    token: Annotated[str | None, O(envvar="LCPERSONA_TOKEN", help="Bearer token the /v1 endpoints require.")] = None,
+) -> None:
+    """Serve the application layer over HTTP (docs/service.md; OpenAPI docs at /docs) until SIGTERM."""
+    from lcpersona.app.service import serve as run_service
+
+    run_service(host, port, token)
+
+
 def run(argv: list[str] | None = None) -> int:
     """Run the CLI on ``argv`` (default: ``sys.argv[1:]``) and return the exit code. Usage errors
     (unknown option, bad value) are one line on stderr, like every other error."""

@@ -23,9 +23,11 @@ __all__ = [
     "classify",
     "format_turn",
     "interpreter",
+    "loaded_turn",
     "make_interpreter",
     "passenger_turn",
     "read_commands",
+    "turn_outcome",
 ]
 
 EMBEDDED_MODES = ("supervised", "retrieval", "zero-shot")
@@ -155,6 +157,24 @@ def passenger_turn(passenger: str, text: str, spec: InterpreterSpec) -> Any:
             return take_turn(store, passenger, text, interpreter=clf, recognizer=FeedbackRecognizer())
 
 
+def loaded_turn(passenger: str, text: str, clf: Any, recognizer: Any) -> Any:
+    """:func:`passenger_turn` with an interpreter and a feedback recognizer already loaded (the
+    HTTP service keeps both for its lifetime); the profile store is opened for this turn."""
+    from lcpersona.profiles import ProfileStore, check_passenger, take_turn
+
+    check_passenger(passenger)
+    with ProfileStore() as store:
+        return take_turn(store, passenger, text, interpreter=clf, recognizer=recognizer)
+
+
+def turn_outcome(passenger: str, text: str, result: Any, explain: bool = False) -> Outcome:
+    """A taken turn as ``classify --passenger ID`` reports it: the interpretation (a request) and
+    how the profile moved (``data["passenger"]``)."""
+    data = {"text": text, **(result.interpretation.as_dict(explain=explain) if result.interpretation else {}),
+            "passenger": {"id": passenger, **result.as_dict()}}  # fmt: skip
+    return Outcome(data, [format_turn(passenger, result)])
+
+
 def format_turn(passenger: str, result: Any) -> str:
     """One line: what the turn was read as and how the passenger's profile moved."""
     b, a = result.entry.before, result.entry.after
@@ -209,10 +229,7 @@ def classify(req: ClassifyRequest) -> Outcome:
         if req.input is not None:
             raise RagError("--passenger takes one command at a time (a turn), not --input.")
         text = check_command(req.text, example="that was too abrupt")
-        result = passenger_turn(req.passenger, text, spec)
-        data = {"text": text, **(result.interpretation.as_dict(explain=req.explain) if result.interpretation else {}),
-                "passenger": {"id": req.passenger, **result.as_dict()}}  # fmt: skip
-        return Outcome(data, [format_turn(req.passenger, result)])
+        return turn_outcome(req.passenger, text, passenger_turn(req.passenger, text, spec), req.explain)
     if req.output is not None and req.input is None:
         raise RagError("--output needs --input FILE (a batch); a single command prints its answer.")
     if req.output is not None:
