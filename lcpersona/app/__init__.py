@@ -8,6 +8,7 @@ the CLI and a service call alike. One module per job:
 - :mod:`~lcpersona.app.evaluate` complete SUMO drives (the paper's KPI table) and the stress test;
 - :mod:`~lcpersona.app.accuracy` the interpreter's accuracy on the evaluation sets;
 - :mod:`~lcpersona.app.interop` Apollo files, the RAG dataset, generated commands, profiles.
+- :mod:`~lcpersona.app.service` all of it over HTTP (``lcpersona serve``; FastAPI, docs/service.md).
 
 Every call returns an :class:`~lcpersona.app.outcome.Outcome` (its JSON object, its text, warnings
 and exit code) and never prints; bad input raises :class:`~lcpersona.errors.LcPersonaError`.
