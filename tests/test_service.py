@@ -211,6 +211,19 @@ def test_another_host_without_a_token_is_refused(cache: Path) -> None:
     assert len(lines) == 1 and lines[0].startswith("Error: --host 0.0.0.0 is not loopback")
 
 
+def test_a_port_in_use_is_refused_in_one_line_before_the_models_load(cache: Path) -> None:
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen(1)
+        port = busy.getsockname()[1]
+        res = subprocess.run([sys.executable, "-m", "lcpersona", "serve", "--port", str(port)],
+                             env=_env(cache), capture_output=True, text=True, timeout=60, check=False)  # fmt: skip
+    assert res.returncode == 2 and res.stdout == ""
+    assert res.stderr == (
+        f"Error: --host 127.0.0.1 --port {port}: the address is in use; choose another port (0: any free one).\n"
+    )
+
+
 def test_sigterm_lets_the_request_in_flight_finish_then_exits_0(cache: Path) -> None:
     srv = Server(cache)
     try:

@@ -218,6 +218,23 @@ def _apollo_zip(style: str, level: str | None, intensity: float | None, table: s
                     headers={"Content-Disposition": f'attachment; filename="{name}"'})  # fmt: skip
 
 
+def _check_free(host: str, port: int) -> None:
+    """Refuse a port another process listens on (or a host this machine has not) with one line."""
+    import errno
+    import socket
+
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn binds
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            why = "is in use" if exc.errno == errno.EADDRINUSE else f"cannot be bound ({exc.strerror})"
+            raise LcPersonaError(
+                f"--host {host} --port {port}: the address {why}; choose another port (0: any free one)."
+            ) from None
+
+
 def serve(host: str = "127.0.0.1", port: int = 8000, token: str | None = None) -> None:
     """Load the models, then serve on ``host:port`` until SIGTERM or Ctrl-C (the requests in
     flight finish first). A host other than loopback needs a ``token``."""
@@ -228,6 +245,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, token: str | None = None) -
         raise LcPersonaError(
             f"--host {host} is not loopback: give a bearer token (--token or LCPERSONA_TOKEN) to serve on it."
         )
+    _check_free(host, port)  # before the models load: a busy port is one line, not uvicorn's log
     app = create_app(token=token)
     server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="info"))
     # uvicorn re-raises a captured SIGTERM to the handler it found once it has drained: a no-op
