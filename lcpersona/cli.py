@@ -6,14 +6,12 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Annotated, Any, TypeVar
+from typing import Annotated, Any, TypeVar
 
 import typer
 
+from lcpersona.app.classify import InterpreterSpec
 from lcpersona.cli_support import emit, fail, guarded, number_in, shipped_scenario_names
-
-if TYPE_CHECKING:
-    from lcpersona.app.classify import InterpreterSpec
 
 app = typer.Typer(
     add_completion=False,
@@ -53,13 +51,6 @@ Fallback = Annotated[bool, O("--fallback", help="With an LLM backend: use the em
 Timeout = Annotated[float, O(callback=number_in(0.1), help="LLM request timeout [s], >= 0.1.")]
 
 
-def _spec(backend: str, mode: str, model: str | None, base_url: str | None, k: int, fallback: bool,
-          timeout: float) -> InterpreterSpec:  # fmt: skip
-    from lcpersona.app.classify import InterpreterSpec
-
-    return InterpreterSpec(backend, mode, model, base_url, k, fallback, timeout)
-
-
 @command
 def presets(
     table: Annotated[str | None, O(help="A style table file (.json or .csv); default: the paper's.")] = None,
@@ -84,8 +75,7 @@ def presets(
         return
     if table is not None:
         raise fail("--table and --intensity exclude each other: the curve comes from the intensity dial (--dial).")
-    picked = tuple(s.strip() for s in styles.split(",") if s.strip()) if styles else None
-    emit(intensity_curve(CurveRequest(dial, picked or None, out)), as_json)
+    emit(intensity_curve(CurveRequest(dial, styles, out)), as_json)
 
 
 @command
@@ -149,7 +139,7 @@ def drive(
     from lcpersona.app.drive import DriveRequest
     from lcpersona.app.drive import drive as run_drive
 
-    spec = _spec(backend, "auto", model, base_url, 3, fallback, 30.0)
+    spec = InterpreterSpec(backend, "auto", model, base_url, 3, fallback, 30.0)
     req = DriveRequest(style, level, intensity, dial, table, params, scenario, commonroad, out, command_text,
                        passenger, vehicle, spec)  # fmt: skip
     emit(run_drive(req), as_json)
@@ -298,7 +288,7 @@ def classify(
     from lcpersona.app.classify import ClassifyRequest
     from lcpersona.app.classify import classify as run_classify
 
-    spec = _spec(backend, mode, model, base_url, k, fallback, timeout)
+    spec = InterpreterSpec(backend, mode, model, base_url, k, fallback, timeout)
     outcome = run_classify(ClassifyRequest(text, input, output, passenger, explain, spec))
     emit(outcome, as_json and input is None)  # a batch prints one JSON object per line anyway
 
@@ -329,8 +319,8 @@ def accuracy(
         outcome = feedback_accuracy(out)
         emit(outcome, as_json, outcome.data["scores"])
         return
-    outcome = run_accuracy(AccuracyRequest(modes, sets, limit, out, _spec(backend, "auto", model, base_url, 3, False,
-                                                                             timeout)))  # fmt: skip
+    spec = InterpreterSpec(backend, "auto", model, base_url, 3, False, timeout)
+    outcome = run_accuracy(AccuracyRequest(modes, sets, limit, out, spec))
     emit(outcome, as_json, outcome.data["rows"])
 
 

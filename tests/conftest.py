@@ -22,9 +22,7 @@ def pytest_configure(config: pytest.Config) -> None:
         return
     if config.option.collectonly:
         return
-    from lcpersona.interpret.model.finetune import tuned_embedder
+    from lcpersona.interpret.model.classifier import tuned_style_embedder
     from lcpersona.interpret.retrieval.dataset import load_rag_dataset
-    from lcpersona.interpret.rules.clauses import standing_texts
 
-    items = load_rag_dataset()
-    tuned_embedder(standing_texts([c.text for c in items]), [c.style for c in items], seed=0)
+    tuned_style_embedder(load_rag_dataset())

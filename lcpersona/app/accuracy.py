@@ -4,7 +4,7 @@ table), and the feedback recogniser's on its own sets."""
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from lcpersona.app.classify import EMBEDDED_MODES, LLM_MODES, InterpreterSpec, check_mode, interpreter
@@ -74,7 +74,7 @@ def accuracy(req: AccuracyRequest) -> Outcome:
     prepare_output_dir(req.out, what="evaluation output folder")
     rows = []
     for mode in mode_list:
-        with interpreter(InterpreterSpec(spec.backend, mode, spec.model, spec.base_url, 3, False, spec.timeout)) as clf:
+        with interpreter(replace(spec, mode=mode, k=3, fallback=False)) as clf:
             for s in set_list:
                 items = load_eval_set(s)[: req.limit]
                 rows.append(evaluate_set(s, items, clf.classify_batch, backend=spec.name, mode=mode))

@@ -4,26 +4,13 @@ paper's KPI table), and the random-situation ``stress`` test judged by the safet
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
-from lcpersona.app.outcome import Interrupted, Outcome, folder
+from lcpersona.app.outcome import Interrupted, Outcome, folder, names
 
-__all__ = ["EvaluateRequest", "StressRequest", "evaluate", "names", "stress"]
-
-T = TypeVar("T")
-
-
-def names(value: str | Sequence[str] | None, parse: Callable[[str], T], everything: tuple[T, ...]) -> tuple[T, ...]:
-    """A comma-separated subset (None: all), each parsed (one-line error on a bad name), in order,
-    without repeats."""
-    if value is None:
-        return everything
-    items = value.split(",") if isinstance(value, str) else list(value)
-    picked = tuple(parse(x.strip()) for x in items if x.strip())
-    return tuple(dict.fromkeys(picked)) or everything
+__all__ = ["EvaluateRequest", "StressRequest", "evaluate", "stress"]
 
 
 @dataclass(frozen=True)

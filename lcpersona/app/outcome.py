@@ -8,10 +8,13 @@ when Ctrl-C stopped a batch (with what was kept and how to resume)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
-__all__ = ["Interrupted", "Outcome", "folder"]
+__all__ = ["Interrupted", "Outcome", "folder", "names"]
+
+T = TypeVar("T")
 
 
 class Interrupted(Exception):  # noqa: N818 - not an error: the user stopped the work
@@ -40,3 +43,13 @@ class Outcome:
 def folder(path: str | Any) -> str:
     """A folder as a message names it: with one trailing slash (``run/``, not ``run//``)."""
     return str(path).rstrip("/") + "/"
+
+
+def names(value: str | Sequence[str] | None, parse: Callable[[str], T], everything: tuple[T, ...]) -> tuple[T, ...]:
+    """A comma-separated subset (None: all), each parsed (one-line error on a bad name), in order,
+    without repeats."""
+    if value is None:
+        return everything
+    items = value.split(",") if isinstance(value, str) else list(value)
+    picked = tuple(parse(x.strip()) for x in items if x.strip())
+    return tuple(dict.fromkeys(picked)) or everything

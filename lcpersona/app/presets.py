@@ -4,10 +4,11 @@ curve), ``plan`` (one lane change of a preset) and the README's ``demo``."""
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from lcpersona.app.outcome import Outcome
+from lcpersona.app.outcome import Outcome, names
 
 if TYPE_CHECKING:
     from lcpersona.params import StyleTable
@@ -37,11 +38,11 @@ def presets(table: str | None = None) -> Outcome:
 
 @dataclass(frozen=True)
 class CurveRequest:
-    """The intensity dial's curve: ``dial`` derived or a file, ``styles`` (None: all), ``out`` a folder
-    for intensity_curve.csv and .png."""
+    """The intensity dial's curve: ``dial`` derived or a file, ``styles`` (comma-separated or a
+    list; None: all), ``out`` a folder for intensity_curve.csv and .png."""
 
     dial: str = "derived"
-    styles: tuple[str, ...] | None = None
+    styles: str | Sequence[str] | None = None
     out: str | None = None
 
 
@@ -54,7 +55,7 @@ def intensity_curve(req: CurveRequest) -> Outcome:
     from lcpersona.params import PARAM_NAMES, Style
 
     d = IntensityDial.load(req.dial)
-    chosen = tuple(dict.fromkeys(Style.parse(s) for s in req.styles)) if req.styles else tuple(Style)
+    chosen = names(req.styles, Style.parse, tuple(Style))
     records = [{"style": st.value, **rec} for st in chosen for rec in d.curve(st, CURVE_POINTS)]
     out_dir = prepare_output_dir(req.out, what="output folder") if req.out else None
     if out_dir is not None:

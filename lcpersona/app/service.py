@@ -143,9 +143,6 @@ def create_app(
         from lcpersona.interpret.rules.abstain import check_command
 
         if body.passenger is not None:
-            from lcpersona.profiles import check_passenger
-
-            check_passenger(body.passenger)
             text = check_command(body.text, example="that was too abrupt")
             with models.lock:
                 result = loaded_turn(body.passenger, text, models.clf, models.recognizer)
@@ -183,14 +180,14 @@ def create_app(
     @app.get("/v1/profiles/{passenger}", dependencies=guard)
     def profile_get(passenger: str) -> dict[str, Any]:
         """A passenger's style, intensity and history (``profile show ID --json``); 404 if unknown."""
-        from lcpersona.app.interop import profile_show
         from lcpersona.profiles import ProfileStore
 
         with ProfileStore() as store:
-            known = store.get(passenger) is not None  # a malformed id: 400
-        if not known:
+            prof = store.get(passenger)  # a malformed id: 400
+        if prof is None:
             raise _NotFoundError(f"No profile for passenger {passenger!r}; a classify with this passenger starts one.")
-        return profile_show(passenger).as_dict()
+        out: dict[str, Any] = prof.as_dict()  # as profile show --json
+        return out
 
     @app.delete("/v1/profiles/{passenger}", dependencies=guard)
     def profile_delete(passenger: str) -> dict[str, Any]:

@@ -49,6 +49,7 @@ __all__ = [
     "ZeroShotEmbeddingClassifier",
     "intensity_cue",
     "plain_index",
+    "tuned_style_embedder",
 ]
 
 #: What each style means, in words (the zero-shot embedding baseline compares commands to these).
@@ -143,6 +144,15 @@ class Interpretation:
         return out
 
 
+def tuned_style_embedder(items: Sequence[Command], random_state: int = 0) -> Embedder:
+    """MiniLM fine-tuned on ``items``' styles, as :class:`EmbeddedClassifier` embeds with it: trained on
+    what is classified, each command's standing request (:mod:`lcpersona.interpret.rules.clauses`);
+    cached (:func:`lcpersona.interpret.model.finetune.tuned_embedder`)."""
+    from lcpersona.interpret.model.finetune import tuned_embedder
+
+    return tuned_embedder(standing_texts([c.text for c in items]), [c.style for c in items], seed=random_state)
+
+
 class EmbeddedClassifier:
     """Retrieval + a small trained head over the RAG set (see the module docstring).
 
@@ -179,11 +189,7 @@ class EmbeddedClassifier:
         #: the embedding is MiniLM fine-tuned on ``items`` (not a given one)
         self.tuned = embedder is None
         if embedder is None:
-            from lcpersona.interpret.model.finetune import tuned_embedder
-
-            # trained on what is classified: each command's standing request (lcpersona.interpret.rules.clauses)
-            embedder = tuned_embedder(standing_texts([c.text for c in self.items]), [c.style for c in self.items],
-                                      seed=random_state)  # fmt: skip
+            embedder = tuned_style_embedder(self.items, random_state)
         self.embedder = embedder
         self.k = k
         self.index = RagIndex.load_or_build(self.items, self.embedder, cache_dir)
