@@ -6,12 +6,18 @@ changes in a drive, the longest standstill, the worst follower braking (R157's l
 the realised density against the request, dropped vehicles, emergency brakings, and the decider's
 lane changes per km beside SUMO's own car's on the same seeds.
 
-    python benchmarks/any_motorway.py [--random 0,1,2,3,4] [--density 12] [--seeds 1] [--workers 2] [--json]
+With ``--entry`` every route starts on the network's first on-ramp that runs into an acceleration
+lane instead (the ego merges from it; networks without one are skipped and listed), and each row
+also gives the merges: how many drives merged, the latest merge start [s] and the hardest braking
+of the follower in the target lane over the merges.
+
+    python benchmarks/any_motorway.py [--random 0,1,2,3,4] [--density 12] [--seeds 1] [--workers 2] [--entry] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import tempfile
@@ -21,12 +27,13 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from lcpersona.errors import NetworkError
 from lcpersona.evaluation.drive import DriveConfig
 from lcpersona.evaluation.report import summary
 from lcpersona.evaluation.table import evaluate_table
 from lcpersona.params import PAPER_TABLE
 from lcpersona.runner import Progress
-from lcpersona.sim.sumo_net import netconvert_binary, shipped_networks
+from lcpersona.sim.sumo_net import load_route, netconvert_binary, shipped_networks
 from lcpersona.sim.sumo_process import TrafficDemand
 from tests.evaluation.random_motorway import random_motorway
 
@@ -64,7 +71,35 @@ def measure(name: str, cfg: DriveConfig, seeds: list[int], workers: int) -> dict
         "sumo_changes_per_km": res["reference"]["changes_per_km"] if res["reference"] else None,
         "spearman": res["agreement"]["spearman"],
         "wall_s": round(time.perf_counter() - t0, 1),
+        **(_merges(ev.events, len(runs)) if ev.route.road.entry_end is not None else {}),
     }
+
+
+def _merges(events: Any, drives: int) -> dict[str, Any]:
+    """The merges of an entering route's drives: the lane changes out of the acceleration lane."""
+    merges = events[events["from_lane"] == -1]
+    return {
+        "merged": f"{len(merges.groupby(['style', 'level', 'seed']))}/{drives}",
+        "latest_merge_s": round(float(merges["t_start"].max()), 2) if len(merges) else None,
+        "merge_follower_braking": round(float(merges["follower_decel"].max()), 2) if len(merges) else None,
+    }
+
+
+def entry_edge(net: Path, end: str | None) -> str | None:
+    """The on-ramp of ``net`` from which a route to ``end`` (None: the end of its longest path)
+    enters by an acceleration lane and is longest (the first on-ramp); None when it has none."""
+    import sumolib
+
+    target = end or load_route(net).edges[-1]
+    best: tuple[float, str] | None = None
+    for edge in sumolib.net.readNet(str(net)).getEdges():
+        if edge.getIncoming() or not edge.getOutgoing():
+            continue  # not a road's first edge
+        with contextlib.suppress(NetworkError):
+            road = load_route(net, edge.getID(), target).road
+            if road.entry_end is not None and (best is None or road.length > best[0]):
+                best = (road.length, str(edge.getID()))
+    return best[1] if best is not None else None
 
 
 def main() -> None:
@@ -74,6 +109,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=1, help="traffic seeds per preset")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--shipped", default="motorway,three_lane,lane_drop")
+    ap.add_argument("--entry", action="store_true", help="start every route on an on-ramp (see above)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     nets: list[tuple[str, Path, str | None, str | None]] = [
@@ -83,6 +119,14 @@ def main() -> None:
     for seed in [int(s) for s in args.random.split(",") if s]:
         net, start, end = random_motorway(seed, tmp / f"seed{seed}", netconvert_binary())
         nets.append((f"random{seed}", net, start, end))
+    if args.entry:
+        entering = [
+            (name, net, entry_edge(net, end), end or load_route(net).edges[-1]) for name, net, _start, end in nets
+        ]
+        skipped = [name for name, _net, start, _end in entering if start is None]
+        if skipped:
+            print(f"no on-ramp with an acceleration lane, skipped: {', '.join(skipped)}", file=sys.stderr)
+        nets = [row for row in entering if row[2] is not None]
     rows = []
     for density in [float(d) for d in args.density.split(",")]:
         for name, net, start, end in nets:

@@ -62,6 +62,10 @@ PATH_EVERY = 1.0  # [s] spacing of the ego path kept for the route map
 #: The ego starts at the first free place past this station [m]: the inflow enters at the route's
 #: start at its desired speed, and needs room to settle behind a slower ego.
 START_STATION = 300.0
+#: On a route that enters from an on-ramp the ego starts on the acceleration lane, past this station
+#: [m] (its head), at ``start_speed`` or the ramp's limit, whichever is lower: it arrives from the
+#: ramp, which is not driven.
+ENTRY_START = 10.0
 STANDSTILL_SPEED = 0.5  # [m/s] below this the ego stands (``longest_standstill``)
 
 
@@ -205,14 +209,17 @@ def drive(
     sim_cfg = SimConfig(model=cfg.model, stop_when_done=False, reuse_path=cfg.reuse_path)
     veh = sim_cfg.vehicle_params
     sumo_log = cfg.log_dir / (log_name or f"seed{seed}.log") if cfg.log_dir is not None else None
+    entry = route.road.entry_end is not None  # the route enters from an on-ramp: start on its lane
     with SumoTraffic(
-        route, veh, demand=cfg.demand, seed=seed, log_path=sumo_log, wall_budget=cfg.wall_budget
-    ) as traffic:
-        s0 = traffic.start(speed=cfg.start_speed, min_start=START_STATION)
+        route, veh, demand=cfg.demand, seed=seed, log_path=sumo_log, wall_budget=cfg.wall_budget,
+        ego_lane=-1 if entry else 0,
+    ) as traffic:  # fmt: skip
+        speed = min(cfg.start_speed, route.entry_speed or cfg.start_speed)  # from a ramp: at most its limit
+        s0 = traffic.start(speed=speed, min_start=ENTRY_START if entry else START_STATION)
         scenario = Scenario(
             name=f"{route.net_path.name}:{route.edges[0]}->{route.edges[-1]}", road=route.road,
             speed_limit=route.speed_limit, duration=cfg.max_duration,
-            ego=EgoSpec(lane=0, s=s0, speed=traffic.start_speed, cruise=route.speed_limit), traffic=(),
+            ego=EgoSpec(lane=-1 if entry else 0, s=s0, speed=traffic.start_speed, cruise=route.speed_limit), traffic=(),
             decider=DeciderConfig(keep_right_ttc=cfg.keep_right_ttc, follow_time_gap=FOLLOW_TIME_GAP),
             source=str(route.net_path),
         )  # fmt: skip

@@ -191,12 +191,13 @@ def monitor_run(result: SimResult, *, external_collisions: Sequence[tuple[float,
     if math.isfinite(hit_t):
         violations.append((hit_t, f"collision with {hit_with}"))
 
-    # off-road: any footprint corner past the outer lane edges
+    # off-road: any footprint corner past the outer lane edges (an acceleration lane's edge up to its
+    # end, at the front bumper's station: the lane ends under the front first)
     psi = yaw - road.reference.headings(s)
     psi = (psi + math.pi) % (2.0 * math.pi) - math.pi
     l_c = l + veh.center_offset * np.sin(psi)
     corners = l_c[:, None] + corner_offsets(psi, veh.length, veh.width)
-    lo, hi = road.edges
+    lo, hi = road.edges_at(s + veh.front_offset)
     k_off = _first((corners.min(axis=1) < lo - 1e-6) | (corners.max(axis=1) > hi + 1e-6))
     if k_off is not None:
         violations.append((float(t[k_off]), "off the road"))

@@ -3,14 +3,18 @@ safety envelope's admission and monitoring (:mod:`lcpersona.safety.rules`)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from lcpersona.safety.rules import APOLLO_ONLY, Admission, admit
+from lcpersona.sim.merge import choose_gap, stop_room
 from lcpersona.sim.road import Road
 from lcpersona.sim.scenario import DeciderConfig
 from lcpersona.sim.traffic import VehicleSnapshot
 
-__all__ = ["ASK_AFTER", "FOLLOW_TIME_GAP", "QUEUE_GAP", "Decision", "LaneChangeDecider", "is_clear"]
+__all__ = [
+    "ASK_AFTER", "ASK_BESIDE", "FOLLOW_TIME_GAP", "QUEUE_GAP", "Decision", "LaneChangeDecider", "is_clear",
+]  # fmt: skip
 
 #: A slower vehicle closer than this ahead blocks the lane whatever the closing speed [m] ...
 QUEUE_GAP = 25.0
@@ -21,6 +25,9 @@ FOLLOW_TIME_GAP = 2.0
 #: After this long blocked with the change refused because of a vehicle behind in the target lane,
 #: the ego signals and asks that vehicle to let it in [s] (:attr:`Decision.ask`).
 ASK_AFTER = 3.0
+#: Merging into a gap that must open first (:attr:`lcpersona.sim.merge.Gap.cooperative`), the car
+#: asks the gap's rear driver once it is this close to the gap's centre [m].
+ASK_BESIDE = 30.0
 
 
 def is_clear(
@@ -45,6 +52,9 @@ class Decision:
     changing: bool
     blocked: bool = False
     ask: str = ""
+    #: in a lane that ends, with the change refused: the reference speed that brings the car beside
+    #: the gap it aims for (:func:`lcpersona.sim.merge.choose_gap`) [m/s]; None otherwise
+    merge_speed: float | None = None
 
 
 class LaneChangeDecider:
@@ -77,6 +87,8 @@ class LaneChangeDecider:
         self.aborts = 0
         self.first_seen: dict[str, float] = {}
         self.waiting_since: float | None = None  # blocked, the change refused by a vehicle behind
+        self.gap: tuple[str, str] | None = None  # (front, rear) of the gap a merge aims for
+        self.asked = ""  # the driver asked to let the car in, in the last cycle or through its change
 
     def _admit(
         self, lane: int, s: float, v: float, others: list[VehicleSnapshot], t: float, elapsed: float
@@ -125,33 +137,49 @@ class LaneChangeDecider:
             target_center = road.lane_center(self.target)
             if abs(l - target_center) < self.config.finish_tolerance:
                 self.lane, self.target = self.target, None
+                self.asked = ""
                 self.frozen_until = t + self.config.freeze_after_change
                 self.changes += 1
             else:
                 verdict = self._admit(self.target, s, v, others, t, t - self.started_at)
                 if verdict.ok:
-                    return Decision(self.target, True)
+                    return Decision(self.target, True, ask=self._still_asked(s, others))
                 crossed = road.lane_of(l) == self.target
+                # the lane it leaves ends: over the line, or without room left to stop in it, it completes
+                origin_end = road.lane_end(self.lane) - s
+                if math.isfinite(origin_end) and (crossed or origin_end < stop_room(v, margin=False)):
+                    return Decision(self.target, True, ask=self._still_asked(s, others))
                 back = self._admit(self.lane, s, v, others, t, t - self.started_at) if crossed else None
                 if back is not None and (not self.safety or not back.ok or back.margin <= verdict.margin):
-                    return Decision(self.target, True)  # completing holds the larger margin
+                    # completing holds the larger margin
+                    return Decision(self.target, True, ask=self._still_asked(s, others))
                 self.target = None
                 self.aborts += 1
                 self.frozen_until = t + self.config.freeze_after_abort
+                self.asked = ""
+        # a lane that ends (an acceleration lane): the change left is mandatory from the start; the
+        # car counts as blocked (it brakes in good time) once the end is within stop_room
+        ending = road.lane_end(self.lane) - s
+        must = math.isfinite(ending)
         blocked = self._blocked(self.lane, s, v, others)
-        ask, waiting = "", False
-        if t >= self.frozen_until:
+        ask, waiting, merge_speed = "", False, None
+        if t >= self.frozen_until or must:
             left, right = self.lane + 1, self.lane - 1
-            if blocked and road.has_lane(left):
+            if (blocked or must) and road.has_lane(left):
                 verdict = self._admit(left, s, v, others, t, 0.0)
                 if verdict.ok:
                     self.target = left
                 else:
                     waiting = True
                     ask = self._asks(verdict, s, t, others)
+                    if must and self.safety:
+                        merge_speed, coop = self._aim(left, s, v, others, ending)
+                        ask = coop or ask
             if (
                 self.target is None
+                and not must
                 and road.has_lane(right)
+                and not math.isfinite(road.lane_end(right))  # never into a lane that ends
                 and not self._blocked(right, s, v, others, self.config.keep_right_ttc, own=False)
                 and self._admit(right, s, v, others, t, 0.0).ok
             ):
@@ -159,10 +187,38 @@ class LaneChangeDecider:
             if self.target is not None:
                 self.started_at = t
                 self.waiting_since = None
-                return Decision(self.target, True)
+                return Decision(self.target, True, ask=self._still_asked(s, others))
+        if must and merge_speed is None:  # no gap to aim for: brake in good time for the lane's end
+            blocked = blocked or ending < stop_room(v)
         if not waiting:
             self.waiting_since = None
-        return Decision(self.lane, False, blocked, ask)
+        self.asked = ask
+        return Decision(self.lane, False, blocked, ask, merge_speed)
+
+    def _still_asked(self, s: float, others: list[VehicleSnapshot]) -> str:
+        """During a change: the driver asked to let the car in before it started, asked on until the
+        change ends while it is still behind (a driver who opened a gap keeps it open for the car that
+        signalled, rather than closing in again mid-change)."""
+        if self.asked and not any(o.name == self.asked and o.s < s for o in others):
+            self.asked = ""
+        return self.asked
+
+    def _aim(
+        self, lane: int, s: float, v: float, others: list[VehicleSnapshot], room: float
+    ) -> tuple[float | None, str]:
+        """Merging into ``lane`` from a lane that ends ``room`` metres ahead: the reference speed that
+        brings the car beside the gap it aims for (:func:`lcpersona.sim.merge.choose_gap`; None: no
+        gap, brake for the end) and the driver to ask to open that gap ("" when it needs no opening
+        or the car is not yet beside it)."""
+        lo, hi = self.road.lane_bounds(lane)
+        gap = choose_gap(s, v, self.ego_length, others, lo, hi, room=room, limit=self.cruise, prefer=self.gap)
+        self.gap = (gap.front, gap.rear) if gap is not None else None
+        if gap is None:
+            return None, ""
+        beside = gap.cooperative and gap.rear and abs(gap.center - s) < ASK_BESIDE
+        # a driver asked keeps being asked while the car aims for the gap in front of it (an opened
+        # gap is then no longer refused, but closes again if its driver is let go)
+        return gap.merge_speed, gap.rear if beside or (gap.rear and gap.rear == self.asked) else ""
 
     def _asks(self, verdict: Admission, s: float, t: float, others: list[VehicleSnapshot]) -> str:
         """The vehicle to ask for the gap: the one behind that refused it, once the ego has waited

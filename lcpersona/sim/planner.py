@@ -18,6 +18,7 @@ from lcpersona.params import StyleParams
 from lcpersona.planning import PathOptimizer, PathPlan, PathProblem, SpeedOptimizer, SpeedProblem, lane_change_corridor
 from lcpersona.planning.path import LateralWeightScaling, path_horizon
 from lcpersona.planning.qp import QPStatus
+from lcpersona.sim.merge import stop_room
 from lcpersona.sim.road import Road
 from lcpersona.sim.speed_planning import CURVATURE_EVERY, FRICTION_SHARE, PlanStart, SpeedPlanning
 from lcpersona.sim.traffic import VehicleSnapshot
@@ -55,6 +56,10 @@ PATH_RAMP = 20.0
 REUSE_DEVIATION = 0.05
 REUSE_SLOPE = 0.01
 REUSE_CYCLES = 10
+#: The virtual stop wall at the end of an acceleration lane (:meth:`Planner._lane_end_wall`): its name
+#: in the planner's view and its length along the road [m].
+LANE_END = "lane end"
+WALL_LENGTH = 1.0
 #: The path weights an emergency swerve may use when the style's path cannot clear a blocking vehicle
 #: (the sweep ranges' most dynamic end; docs/safety.md): safety overrides comfort.
 EVASIVE_WEIGHTS = {"w_l": 4.0, "w_dl": 5.0, "w_ddl": 100.0, "w_dddl": 3000.0}
@@ -165,6 +170,21 @@ class Planner(SpeedPlanning):
         self.failures = 0  # cycles in which a QP failed and a fallback was used
         self.overrides = 0  # cycles in which the evasive path replaced the style's
 
+    def _lane_end_wall(self, start: PlanStart) -> VehicleSnapshot | None:
+        """Apollo's virtual stop wall at the end of the lane the car is in (an acceleration lane): a
+        standing obstacle there, so the speed plan stops before it when no change takes the car out
+        and the path keeps clear of it; None on a through lane, and while the end is further than
+        :func:`lcpersona.sim.merge.stop_room` (a style's gentle braking would otherwise start
+        hundreds of metres early, and slow the car below the flow it has to merge into)."""
+        lane = self.road.lane_of(start.l)
+        end = self.road.lane_end(lane)
+        if not math.isfinite(end) or end - (start.s + self.front_offset) > stop_room(start.v):
+            return None  # a through lane, or the end still beyond the room the car brakes in for it
+        return VehicleSnapshot(
+            name=LANE_END, s=end + WALL_LENGTH / 2, l=self.road.lane_center(lane), v=0.0, length=WALL_LENGTH,
+            width=self.road.lane_width - 0.2,
+        )  # fmt: skip
+
     @property
     def qp_setups(self) -> int:
         """OSQP workspaces the two optimizers have set up (one per QP shape; new weights set up none)."""
@@ -195,7 +215,7 @@ class Planner(SpeedPlanning):
         elif dl0 < 0.0:
             lo[:stop_at] = np.minimum(lo[:stop_at], reach)
         if self.safety:
-            lo, hi = self._clip_to_road(lo, hi, l0, center)
+            lo, hi = self._clip_to_road(lo, hi, l0, center, start.s)
         if not carve:
             return lo, hi
         xs = start.s + np.arange(n) * PATH_DS  # rear-axle stations of the knots
@@ -220,22 +240,33 @@ class Planner(SpeedPlanning):
                 lo, hi = lo_c, hi_c
         return lo, hi
 
-    def _clip_to_road(self, lo: FloatArray, hi: FloatArray, l0: float, center: float) -> tuple[FloatArray, FloatArray]:
+    def _clip_to_road(
+        self, lo: FloatArray, hi: FloatArray, l0: float, center: float, s0: float
+    ) -> tuple[FloatArray, FloatArray]:
         """Path bounds inside the drivable road: the body's half width plus ROAD_EDGE_MARGIN inside the
-        outer lane edges at every knot but the first (which holds the start). A car already past that
-        line (a start pose off the lane) gets a straight ramp back over PATH_RAMP metres."""
-        edge_lo, edge_hi = self.road.edges
+        outer lane edges (at each knot's station: an acceleration lane ends) at every knot but the
+        first (which holds the start). A car already past that line (a start pose off the lane) gets
+        a straight ramp back over PATH_RAMP metres."""
+        n = len(lo)
+        edge_lo, edge_hi = self.road.edges_at(self._edge_stations(s0, n, PATH_DS, center))
         half = self.vehicle.width / 2 + ROAD_EDGE_MARGIN
         lo_road, hi_road = edge_lo - center + half, edge_hi - center - half
-        if lo_road > hi_road:  # a road barely wider than the car: its centre line
-            lo_road = hi_road = 0.5 * (lo_road + hi_road)
-        n = len(lo)
+        narrow = lo_road > hi_road  # a road barely wider than the car: its centre line
+        lo_road[narrow] = hi_road[narrow] = 0.5 * (lo_road[narrow] + hi_road[narrow])
         ramp = np.minimum(np.arange(n) * PATH_DS / PATH_RAMP, 1.0)
         floor = np.where(l0 < lo_road, l0 + (lo_road - l0) * ramp, lo_road)
         ceil = np.where(l0 > hi_road, l0 + (hi_road - l0) * ramp, hi_road)
         lo, hi = np.maximum(lo, floor), np.minimum(hi, ceil)
         lo[0], hi[0] = min(lo[0], l0), max(hi[0], l0)
         return lo, np.maximum(hi, lo)
+
+    def _edge_stations(self, s0: float, n: int, ds: float, center: float) -> FloatArray:
+        """The stations at which a path's knots meet the road edges; in a lane that ends (planned in its
+        own frame, ``center``), none past its end: there the speed plan stops at the wall, and the path
+        beyond it only continues the lane (a path that changes out of it meets the narrowed road)."""
+        xs = s0 + self.center_offset + np.arange(n) * ds
+        end = self.road.lane_end(self.road.lane_of(center))
+        return np.minimum(xs, end - 1e-3) if math.isfinite(end) else xs
 
     def _ddl_bound(self, start: PlanStart) -> float | None:
         """|l''| bound from the friction circle: FRICTION_SHARE mu g / v^2, less the road's own
@@ -277,17 +308,19 @@ class Planner(SpeedPlanning):
             )  # fmt: skip
             self.path_time += path.solve_time
             if path.ok and self.safety:
-                path = self._keep_body_on_road(path, problem, params, center)
+                path = self._keep_body_on_road(path, problem, params, center, start.s)
             if path.ok:
                 return path, ln
         return None
 
-    def _keep_body_on_road(self, path: PathPlan, problem: PathProblem, params: StyleParams, center: float) -> PathPlan:
+    def _keep_body_on_road(
+        self, path: PathPlan, problem: PathProblem, params: StyleParams, center: float, s0: float
+    ) -> PathPlan:
         """Re-solve with tighter bounds where the body's corners (at the path's heading) would cross
         the road edge: the path QP bounds the rear axle's offset, the body turns with the heading.
         At most FOOTPRINT_PASSES re-solves; a path that still leaves the road is refused."""
         veh = self.vehicle
-        edge_lo, edge_hi = self.road.edges
+        edge_lo, edge_hi = self.road.edges_at(self._edge_stations(s0, problem.n, problem.ds, center))
         edge_lo, edge_hi = edge_lo - center + EDGE_TOLERANCE, edge_hi - center - EDGE_TOLERANCE
         d = np.array([veh.rear_offset, veh.front_offset])  # rear and front bumper
         lo = np.broadcast_to(np.asarray(problem.l_lower, dtype=float), (problem.n,)).copy()
@@ -328,6 +361,9 @@ class Planner(SpeedPlanning):
         fallback = ""
         if start.v < 0.0:  # numerical dust of a stop: the speed QP's v0 bound is v >= 0
             start = PlanStart(s=start.s, v=0.0, a=max(start.a, 0.0), l=start.l, dl=start.dl, ddl=start.ddl)
+        wall = self._lane_end_wall(start)
+        if wall is not None:
+            others = [*others, wall]
         reused = self._reuse(start, lane, params, others) if self.reuse_path else None
         found = None if reused is not None else self._path(start, lane, params, others, period)
         if reused is not None:

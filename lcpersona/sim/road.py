@@ -269,7 +269,10 @@ class Road:
     """A motorway of ``n_lanes`` lanes of ``lane_width`` [m], ``length`` [m] long.
 
     The road edges are the outer lane boundaries: l = -lane_width/2 (right) and
-    l = (n_lanes - 0.5) * lane_width (left).
+    l = (n_lanes - 0.5) * lane_width (left). With ``entry_end``, an acceleration lane (lane -1, to
+    the right of lane 0) runs from the road's start to station ``entry_end`` [m]: the lane a route
+    that enters from an on-ramp starts in. It is never a lane to change into (:meth:`has_lane`);
+    the right road edge is its outer boundary before ``entry_end`` and lane 0's after it.
     """
 
     n_lanes: int = 2
@@ -280,6 +283,7 @@ class Road:
     #: scenario's one limit everywhere).
     limit_s: tuple[float, ...] = ()
     limit_v: tuple[float, ...] = ()
+    entry_end: float | None = None
 
     def __post_init__(self) -> None:
         if self.n_lanes < 1:
@@ -290,6 +294,11 @@ class Road:
             raise ScenarioError(f"road.length must be > 0 m. Got {self.length} instead.")
         if len(self.limit_s) != len(self.limit_v) or any(v <= 0 for v in self.limit_v):
             raise ScenarioError("road speed limits need one station per limit and limits > 0 m/s.")
+        if self.entry_end is not None and not 0.0 < self.entry_end <= self.length:
+            raise ScenarioError(
+                f"road.entry_end must be in (0, {self.length:g}] m (the acceleration lane's end). "
+                f"Got {self.entry_end} instead."
+            )
 
     def speed_limits(self, s: FloatArray, default: float) -> FloatArray:
         """The speed limit [m/s] at each station ``s`` (``default`` without per-road limits)."""
@@ -307,14 +316,36 @@ class Road:
         c = self.lane_center(lane)
         return c - self.lane_width / 2, c + self.lane_width / 2
 
+    @property
+    def lowest_lane(self) -> int:
+        """-1 with an acceleration lane, else 0."""
+        return -1 if self.entry_end is not None else 0
+
     def lane_of(self, l: float) -> int:
-        """The lane containing offset ``l`` (clamped to the road's lanes)."""
-        return min(max(math.floor(l / self.lane_width + 0.5), 0), self.n_lanes - 1)
+        """The lane containing offset ``l`` (clamped to the road's lanes, the acceleration lane included)."""
+        return min(max(math.floor(l / self.lane_width + 0.5), self.lowest_lane), self.n_lanes - 1)
 
     @property
     def edges(self) -> tuple[float, float]:
-        """(right, left) road edge offsets [m]."""
-        return -self.lane_width / 2, (self.n_lanes - 0.5) * self.lane_width
+        """(right, left) road edge offsets [m], the acceleration lane included where there is one
+        (the widest the road gets; :meth:`edges_at` per station)."""
+        return (self.lowest_lane - 0.5) * self.lane_width, (self.n_lanes - 0.5) * self.lane_width
+
+    def edges_at(self, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(right, left) road edge offsets [m] at each station ``s``: the acceleration lane's outer
+        boundary up to ``entry_end``, lane 0's beyond it."""
+        s = np.asarray(s, dtype=np.float64)
+        right = np.full(s.shape, -self.lane_width / 2)
+        if self.entry_end is not None:
+            right[s < self.entry_end] = -1.5 * self.lane_width
+        return right, np.full(s.shape, (self.n_lanes - 0.5) * self.lane_width)
+
+    def lane_end(self, lane: int) -> float:
+        """Where ``lane`` ends [m]: ``entry_end`` for the acceleration lane, inf for a through lane."""
+        if lane < 0 and self.entry_end is not None:
+            return self.entry_end
+        return math.inf
 
     def has_lane(self, lane: int) -> bool:
+        """A lane the car may change into (a through lane; the acceleration lane only ends)."""
         return 0 <= lane < self.n_lanes

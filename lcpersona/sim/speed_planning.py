@@ -79,6 +79,8 @@ class SpeedPlanning:
     front_offset: float
     center_offset: float
     speed_time: float
+    #: the decider's merge speed (:attr:`lcpersona.sim.decider.Decision.merge_speed`) for this cycle
+    merge_speed: float | None = None
     _speed_t: FloatArray
 
     def _st_bounds(
@@ -96,7 +98,9 @@ class SpeedPlanning:
         tk = self._speed_t
         veh = self.vehicle
         s_upper = np.full(len(tk), np.inf)
-        v_ref = min(self.cruise, float(self.road.speed_limits(np.array([start.s]), self.speed_limit)[0]))
+        # the station reference runs at the cruise speed (the merge speed while closing in on a gap)
+        cruise = self.cruise if self.merge_speed is None else min(self.merge_speed, self.cruise)
+        v_ref = min(cruise, float(self.road.speed_limits(np.array([start.s]), self.speed_limit)[0]))
         s_ref = start.s + start.v * tk + 0.5 * (v_ref - start.v) * np.minimum(tk, 4.0) * tk / 4.0
         ahead = [o for o in others if o.s - o.length / 2 > start.s + self.front_offset]
         if ahead:
@@ -249,6 +253,8 @@ class SpeedPlanning:
     def _cruise_for(self, start: PlanStart, others: list[VehicleSnapshot]) -> float:
         """The cruise reference: the car's own, raised (up to the road's limit) towards a faster vehicle
         approaching from behind in its lane inside UN R79's critical distance (keep the gap)."""
+        if self.merge_speed is not None:  # closing in on a gap to merge into (lcpersona.sim.merge)
+            return min(self.merge_speed, self.cruise)
         if not self.safety:
             return self.cruise
         lo, hi = self.road.lane_bounds(self.road.lane_of(start.l))

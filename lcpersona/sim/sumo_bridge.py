@@ -57,6 +57,8 @@ COLLISION_CHECK = 25.0  # [m] centre distance under which the footprints are che
 MAX_DL = 3.0  # [m/s] cap of an estimated lateral speed (a jump is a lane reassignment, not motion)
 OFF_ROUTE_CLEARANCE = 0.3  # [m] a ramp vehicle's side is at least this far right of the road's edge
 START_MIN_CLEARANCE = 10.0  # [m] the least room ahead and behind the ego where it starts
+#: An ego starting on an acceleration lane starts at least this far before its end [m].
+ENTRY_ROOM = 150.0
 OFF_ROUTE_HEADING = math.radians(30.0)  # an off-route vehicle heading further from the road's is on a crossing road
 DL_SMOOTHING = 0.5  # weight of the newest difference in the lateral-speed estimate
 #: Cooperation (SumoTraffic.yield_to): a driver asked to let the ego in slows at this rate [m/s^2]
@@ -189,7 +191,7 @@ class SumoTraffic(SumoProcess):
             tc.vehicle.subscribeContext(
                 EGO_ID, c.CMD_GET_VEHICLE_VARIABLE, PERCEPTION_RADIUS,
                 [c.VAR_POSITION, c.VAR_ANGLE, c.VAR_SPEED, c.VAR_LENGTH, c.VAR_WIDTH, c.VAR_ACCELERATION,
-                 c.VAR_LANE_ID],
+                 c.VAR_LANE_ID, c.VAR_LANEPOSITION, c.VAR_LANEPOSITION_LAT],
             )  # fmt: skip
             self._perceive(s0)
         return s0
@@ -263,7 +265,11 @@ class SumoTraffic(SumoProcess):
         keep = (l_all >= lo_l - 1.0) & (l_all < hi_l + 1.0)
         o_front, o_rear, o_v = s_all[keep], s_all[keep] - lengths[keep], speeds[keep]
         limit = min(self.road.length * 0.5, 3000.0)
+        if self.ego_lane < 0 and self.road.entry_end is not None:  # on the acceleration lane, with room to merge
+            limit = min(limit, max(self.road.entry_end - ENTRY_ROOM, min_start + 5.0))
         cand = np.arange(min_start, limit, 5.0)
+        if not o_front.size and cand.size:  # nobody in the ego's lane (an acceleration lane, often)
+            return float(cand[0]), speed
         e_front = cand[:, None] + self.front_offset
         e_rear = e_front - self.ego.length
         ahead = np.where(o_rear[None, :] >= e_front, o_rear[None, :] - e_front, np.inf)
@@ -306,9 +312,14 @@ class SumoTraffic(SumoProcess):
         last_l: dict[str, tuple[float, float]] = {}
         for k, vid in enumerate(ids):
             s, l = float(s_arr[k]), float(l_arr[k])
+            up = self.route.upstream.get(res[vid][c.VAR_LANE_ID])
+            if up is not None:  # on the carriageway before the road's start: by its SUMO lane
+                s = up[1] + float(res[vid][c.VAR_LANEPOSITION]) - 0.5 * float(length[k])
+                l = self.road.lane_center(up[0]) + float(res[vid][c.VAR_LANEPOSITION_LAT])
             if not (lo_edge - LATERAL_REACH <= l <= hi_edge + LATERAL_REACH):
                 continue
-            dpsi = _wrap(float(ang[k]) - self.ref.heading(s))  # its heading against the road's
+            # its heading against the road's (before the road's start: along its lane)
+            dpsi = _wrap(float(ang[k]) - self.ref.heading(s)) if up is None else 0.0
             if res[vid][c.VAR_LANE_ID] in self.route.off_route:
                 # on another road: a ramp beside the carriageway (beside it whatever its position says,
                 # until SUMO moves it on), or one that crosses it (an overpass: not there at all)

@@ -34,6 +34,7 @@ import numpy.typing as npt
 from lcpersona.errors import NetworkError
 from lcpersona.files import atomic_write_bytes, read_text
 from lcpersona.sim.road import PolylineLine, Road
+from lcpersona.sim.sumo_entry import VCLASS, car_lanes, entry_end, split_entry, upstream_chain, upstream_lanes
 
 __all__ = [
     "DEFAULT_DESCRIPTION",
@@ -53,7 +54,6 @@ FloatArray = npt.NDArray[np.float64]
 KMH = 1 / 3.6
 SHAPE_STEP = 10.0  # [m] spacing of the points of a built edge's shape (chord error < 2 cm at R >= 800 m)
 RAMP_SWING = 60.0  # [m] how far from the carriageway a ramp starts / ends
-VCLASS = "passenger"
 RAMP_KINDS = ("entry", "exit", "lane")
 DEFAULT_DESCRIPTION = "motorway.yaml"
 DEFAULT_NETWORK = "motorway.net.xml"
@@ -351,6 +351,20 @@ class Route:
         off_route: the lanes of every other edge, and the junction lanes towards them: a vehicle there
             is beside the road (a ramp) or not on it (a crossing road), whatever its position says. A
             junction lane from a ramp onto the route is in neither: a vehicle there is merging.
+        entry_from: the on-ramp edges a route that enters the motorway starts on (empty: it starts on
+            the carriageway). The road then starts at the acceleration lane the ramp runs into (lane
+            -1, ``road.entry_end`` long), where the ego starts: the ramp itself is not driven.
+        upstream: on such a route, the carriageway before the road's start (the through lanes that
+            run beside the ramp into the road's first edge, and their junction lanes, followed back
+            UPSTREAM_REACH metres): SUMO lane id -> (the road's lane, the station of the lane's
+            start [m], < 0). A vehicle there is behind the ego in that lane, at the station of its
+            position along its SUMO lane plus that start (the reference line begins at the road's
+            start, so its position there would say nothing).
+        upstream_edges: those lanes' edges, in driving order, each with the station of its start
+            [m], < 0: the background traffic of an entering route comes from there (it would
+            otherwise appear from nowhere beside the acceleration lane at the road's start).
+        entry_speed: on such a route, the speed limit of the ramp's last edge [m/s]: the ego
+            arrives on the acceleration lane no faster.
     """
 
     net_path: Path
@@ -364,6 +378,10 @@ class Route:
     speed_limit: float
     lane_index: dict[str, int] = field(default_factory=dict)
     off_route: frozenset[str] = frozenset()
+    entry_from: tuple[str, ...] = ()
+    upstream: dict[str, tuple[int, float]] = field(default_factory=dict)
+    upstream_edges: tuple[tuple[str, float], ...] = ()
+    entry_speed: float | None = None
 
     @property
     def length(self) -> float:
@@ -470,6 +488,7 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
         if not found:
             raise NetworkError(f"no route for a passenger car from edge '{start}' to edge '{end}' in {path}.")
         chain = list(found)
+    ramp, chain, entry_lane = split_entry(chain)
     n_through = min(sum(1 for ln in e.getLanes() if ln.allows(VCLASS)) for e in chain)
     if n_through < 1:
         raise NetworkError(f"the route {chain[0].getID()} -> {chain[-1].getID()} has an edge with no car lane.")
@@ -492,8 +511,9 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
                 raise NetworkError(
                     f"the route's lanes do not continue from edge '{e.getID()}' to edge '{nxt.getID()}': lcpersona "
                     "drives routes whose through lanes run from start to end (lanes added and dropped on the "
-                    "right); a route that enters or leaves by a ramp is not one (start or end it on the main "
-                    "carriageway)."
+                    "right); a route may enter by a ramp that runs into an acceleration lane, not by one that "
+                    "merges straight into the through lanes, and may not leave by a ramp (start on the "
+                    "carriageway or on such a ramp, end on the carriageway)."
                 )
             vias = [c.getViaLaneID() for c in right.getOutgoing() if c.getToLane() is target and c.getViaLaneID()]
             for via in vias[:1]:
@@ -512,6 +532,7 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
     road = Road(
         n_lanes=n_through, lane_width=width, length=ref.length, reference=ref,
         limit_s=edge_starts if distinct else (), limit_v=tuple(limits) if distinct else (),
+        entry_end=entry_end(entry_lane, ref, n_through) if entry_lane is not None else None,
     )  # fmt: skip
     route_ids = {e.getID() for e in chain}
     on = tuple(
@@ -530,10 +551,15 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
         np.asarray(ln.getShape(), dtype=np.float64) for e in net.getEdges(withInternal=False) for ln in e.getLanes()
     )
     lane_index, off_route = _lane_maps(net, chain, n_through)
+    upstream = upstream_lanes(net, chain[0], n_through, {e.getID() for e in ramp}) if ramp else {}
+    off_route = off_route - upstream.keys()
     return Route(
         net_path=path, edges=tuple(e.getID() for e in chain), road=road, edge_starts=edge_starts,
         n_lanes=tuple(len(e.getLanes()) for e in chain), on_ramps=on, off_ramps=off, lane_shapes=shapes,
         speed_limit=max(limits), lane_index=lane_index, off_route=off_route,
+        entry_from=tuple(e.getID() for e in ramp), upstream=upstream,
+        upstream_edges=upstream_chain(net, chain[0], upstream),
+        entry_speed=max(ln.getSpeed() for ln in car_lanes(ramp[-1])) if ramp else None,
     )  # fmt: skip
 
 

@@ -158,6 +158,10 @@ def routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehicleParam
     edges = list(route.edges)
     n_through = route.road.n_lanes
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', "<routes>", _vtypes(ego, demand.car_speed_sd)]
+    # an entering route: its carriageway traffic comes from the edges before the road's start
+    up = [e for e, _ in route.upstream_edges]
+    for m in range(len(up)):
+        lines.append(f'  <route id="u{m}" edges="{" ".join(up[m:] + edges)}"/>')
     for i in range(len(edges)):
         lines.append(f'  <route id="r{i}" edges="{" ".join(edges[i:])}"/>')
     for k, (on_edge, joins) in enumerate(route.on_ramps):
@@ -165,7 +169,7 @@ def routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehicleParam
         lines.append(f'  <route id="on{k}" edges="{on_edge} {" ".join(edges[j:])}"/>')
     for k, (leaves, off_edge) in enumerate(route.off_ramps):
         j = edges.index(leaves)
-        lines.append(f'  <route id="off{k}" edges="{" ".join(edges[: j + 1])} {off_edge}"/>')
+        lines.append(f'  <route id="off{k}" edges="{" ".join(up + edges[: j + 1])} {off_edge}"/>')
     # fill: every through lane at `density` over the whole route (one station line per lane, evenly
     # spaced with a jitter, trucks in the right lane), written from the route's end backwards: SUMO
     # inserts in file order and checks a new vehicle against the one ahead of it, so every vehicle
@@ -173,7 +177,13 @@ def routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehicleParam
     vehicles: list[str] = []
     if demand.density > 0:
         spacing = 1000.0 / demand.density  # [m] front to front
-        ends = [*route.edge_starts[1:], route.length]
+        # the stations of the edges filled, those before the road's start (an entering route) first
+        starts = [st for _, st in route.upstream_edges] + list(route.edge_starts)
+        ends = [*starts[1:], route.length]
+        ids = [f"u{m}" for m in range(len(up))] + [f"r{i}" for i in range(len(edges))]
+        up_lanes = {  # (upstream edge, road lane) -> its SUMO lane index
+            (lane_id.rsplit("_", 1)[0], k): int(lane_id.rsplit("_", 1)[1]) for lane_id, (k, _) in route.upstream.items()
+        }
         places: list[tuple[float, int, int, bool]] = []
         for k in range(n_through):
             p_truck = min(demand.truck_share * n_through, 1.0) if k == 0 else 0.0
@@ -185,19 +195,21 @@ def routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehicleParam
                     f"{demand.truck_share:g} trucks the right lane holds at most {most:.0f} (lower --density or the "
                     "truck share)."
                 )
-            pos, truck = rng.uniform(0.0, spacing), bool(rng.random() < p_truck)
+            pos, truck = starts[0] + rng.uniform(0.0, spacing), bool(rng.random() < p_truck)
             while pos < route.length - FILL_MARGIN:
-                i = max(bisect.bisect_right(route.edge_starts, pos) - 1, 0)
-                local = pos - route.edge_starts[i]
-                if FILL_MARGIN <= local <= ends[i] - route.edge_starts[i] - FILL_MARGIN:
-                    places.append((pos, i, route.n_lanes[i] - n_through + k, truck))
+                i = max(bisect.bisect_right(starts, pos) - 1, 0)
+                local = pos - starts[i]
+                if FILL_MARGIN <= local <= ends[i] - starts[i] - FILL_MARGIN:
+                    lane = up_lanes.get((up[i], k)) if i < len(up) else route.n_lanes[i - len(up)] - n_through + k
+                    if lane is not None:
+                        places.append((pos, i, lane, truck))
                 # the next vehicle's front: this one's gap (jittered) and the next one's length
                 truck = bool(rng.random() < p_truck)
                 pos += gap * rng.uniform(0.7, 1.3) + (TRUCK_LENGTH if truck else CAR_LENGTH)
         for n, (pos, i, lane, truck) in enumerate(sorted(places, key=lambda p: -p[0])):
             vehicles.append(
-                f'  <vehicle id="fill.{n}" type="{"truck" if truck else "car"}" route="r{i}" depart="0" '
-                f'departLane="{lane}" departPos="{pos - route.edge_starts[i]:.2f}" departSpeed="max"/>'
+                f'  <vehicle id="fill.{n}" type="{"truck" if truck else "car"}" route="{ids[i]}" depart="0" '
+                f'departLane="{lane}" departPos="{pos - starts[i]:.2f}" departSpeed="max"/>'
             )
     lines += vehicles
     # inflows that keep the density: q = k v per lane
@@ -217,14 +229,19 @@ def routes_xml(route: Route, demand: TrafficDemand, seed: int, ego: VehicleParam
     q_through = max(q - q_exit * len(route.off_ramps), 0.0)
     flows: list[tuple[str, str, float]] = []
     for kind, share in shares.items():
-        flows.append((f"in.{kind}", "r0", q_through * share))
+        flows.append((f"in.{kind}", "u0" if up else "r0", q_through * share))
         for k in range(len(route.on_ramps)):
             flows.append((f"on{k}.{kind}", f"on{k}", q * demand.ramp_share * share))
         for k in range(len(route.off_ramps)):
             flows.append((f"off{k}.{kind}", f"off{k}", q_exit * share))
+    # the route's first edge may have a lane of its own on the right (an acceleration lane the route
+    # enters by): the flows that start on it depart on the through lanes only
+    first_through = route.n_lanes[0] - n_through
     for fid, rid, rate in flows:
         truck = fid.endswith("truck")
         depart_lane, speed = ('"0"', '"desired"') if truck else ('"free"', depart_speed)  # trucks: their own speed
+        if not rid.startswith("on") and not up and route.entry_from and first_through > 0:  # r0, off<k>
+            depart_lane = f'"{first_through}"' if truck else '"best"'
         # a flow emits at most one vehicle a second: split the rate
         parts = max(math.ceil(rate / 0.9), 1)
         for p in range(parts):

@@ -13,11 +13,13 @@ from lcpersona.sim.sumo_net import (
     default_network,
     load_description,
     load_route,
+    netconvert_binary,
     parse_description,
     resolve_network,
     shipped_networks,
 )
 from tests.evaluation.conftest import SMALL
+from tests.evaluation.random_motorway import plan_motorway, random_motorway
 
 
 def test_the_default_route_is_the_motorway_the_issue_asks_for() -> None:
@@ -125,9 +127,21 @@ def test_bad_descriptions_are_refused(change: dict, message: str) -> None:
         parse_description({**SMALL, **change}, "d.yaml")
 
 
-def test_a_route_entering_or_leaving_by_a_ramp_is_refused_in_one_line() -> None:
-    for start, end, where in (("entryramp0", "main8", "'entryramp0' to edge 'main1'"),
-                              ("main0", "exitramp1", "'main3' to edge 'exitramp1'")):  # fmt: skip
-        with pytest.raises(NetworkError, match=f"the route's lanes do not continue from edge {where}") as err:
-            load_route(default_network(), start, end)
-        assert "\n" not in str(err.value) and "start or end it on the main carriageway" in str(err.value)
+def test_a_route_leaving_by_a_ramp_is_refused_in_one_line_and_one_entering_by_an_acceleration_lane_is_not() -> None:
+    with pytest.raises(
+        NetworkError, match="the route's lanes do not continue from edge 'main3' to edge 'exitramp1'"
+    ) as err:
+        load_route(default_network(), "main0", "exitramp1")
+    assert "\n" not in str(err.value) and "end on the carriageway" in str(err.value)
+    entering = load_route(default_network(), "entryramp0", "main8")
+    assert entering.entry_from == ("entryramp0",) and entering.edges[0] == "main1"
+    assert entering.road.entry_end == pytest.approx(300.0, abs=10.0)  # motorway.yaml: a 300 m lane
+
+
+def test_a_ramp_that_merges_straight_into_the_through_lanes_is_refused_in_one_line(tmp_path) -> None:
+    seed = 0  # its one on-ramp merges directly (no acceleration lane)
+    assert [f.parallel for f in plan_motorway(seed).features if f.kind == "on"] == [False]
+    net, _start, end = random_motorway(seed, tmp_path, netconvert_binary())
+    with pytest.raises(NetworkError, match="not by one that merges straight into the through lanes") as err:
+        load_route(net, "on_0", end)
+    assert "\n" not in str(err.value)

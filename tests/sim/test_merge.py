@@ -1,0 +1,129 @@
+"""Merging from an acceleration lane (lane -1 of a road with ``entry_end``): which gap the car aims
+for and where in it, the driver it asks to open a gap, and what the decider does with a lane that
+ends (never back into it once over the line, never into it to keep right)."""
+
+from __future__ import annotations
+
+import pytest
+
+from lcpersona.safety.rules import admit
+from lcpersona.sim.decider import ASK_BESIDE, LaneChangeDecider
+from lcpersona.sim.merge import LANE_END_DECELERATION, LANE_END_MARGIN, choose_gap, stop_room
+from lcpersona.sim.road import Road
+from lcpersona.sim.scenario import DeciderConfig
+from lcpersona.sim.traffic import VehicleSnapshot
+
+EGO_LEN = 4.933
+ROAD = Road(n_lanes=2, length=2000.0, entry_end=250.0)
+LO, HI = ROAD.lane_bounds(0)
+
+
+def _car(name: str, s: float, v: float, lane: int = 0) -> VehicleSnapshot:
+    return VehicleSnapshot(name, s, ROAD.lane_center(lane), v, 4.8, 1.9)
+
+
+def test_stop_room_is_a_steady_stop_at_the_lane_end_deceleration_plus_the_margin() -> None:
+    assert stop_room(24.0) == pytest.approx(24.0**2 / (2 * LANE_END_DECELERATION) + LANE_END_MARGIN)
+    assert stop_room(24.0, margin=False) == pytest.approx(72.0)  # 4 m/s^2
+
+
+def test_the_car_aims_for_the_admitted_place_in_a_gap_not_its_centre() -> None:
+    # a 60 m gap at 21 m/s beside the car: at its centre R157's follower model refuses (a follower
+    # needs more room than a leader), further forward it is admitted
+    rear, front = _car("rear", 75.0, 21.0), _car("front", 140.0, 21.0)
+    centre = 0.5 * (rear.s + rear.length / 2 + front.s - front.length / 2)
+    assert not admit(centre, 21.0, EGO_LEN, [rear, front], LO, HI).ok
+    gap = choose_gap(100.0, 21.0, EGO_LEN, [rear, front], LO, HI, room=150.0, limit=33.0)
+    assert gap is not None and (gap.front, gap.rear) == ("front", "rear")
+    assert not gap.cooperative and gap.center > centre + 5.0
+    assert admit(gap.center, 21.0, EGO_LEN, [rear, front], LO, HI).ok
+    # it closes in on that place: faster than the gap, by the distance over ALIGN_TIME
+    assert gap.merge_speed > 21.0
+
+
+def test_a_refused_gap_with_a_driver_behind_is_aimed_for_as_cooperative() -> None:
+    # dense traffic: 30 m from front to front at 20 m/s, no place admitted anywhere
+    lane = [_car(f"c{k}", 40.0 + 30.0 * k, 20.0) for k in range(6)]
+    gap = choose_gap(100.0, 20.0, EGO_LEN, lane, LO, HI, room=150.0, limit=33.0)
+    assert gap is not None and gap.cooperative and not gap.late
+    assert gap.rear != "" and abs(gap.center - 100.0) < 30.0
+
+
+def test_a_gap_too_short_to_open_is_not_aimed_for() -> None:
+    lane = [_car(f"c{k}", 40.0 + 12.0 * k, 20.0) for k in range(12)]  # 7 m bumper to bumper
+    gap = choose_gap(100.0, 20.0, EGO_LEN, lane, LO, HI, room=150.0, limit=33.0)
+    # only the open stretch behind them all (its one vehicle, c0, ahead of it) is left
+    assert gap is not None and (gap.front, gap.rear) == ("c0", "") and gap.center < 40.0
+
+
+def test_a_gap_ahead_out_of_reach_is_dropped_and_one_behind_is_the_last_resort() -> None:
+    # 20 m of lane left at 20 m/s, the car beside the first of the cars: nothing ahead can be
+    # reached; the car drops back behind them all
+    lane = [_car(f"c{k}", 95.0 + 30.0 * k, 20.0) for k in range(4)]
+    gap = choose_gap(90.0, 20.0, EGO_LEN, lane, LO, HI, room=20.0, limit=33.0)
+    assert gap is not None and gap.late and (gap.front, gap.rear) == ("c0", "")
+    assert gap.center < 90.0 and gap.merge_speed < 20.0
+
+
+def test_a_gap_the_car_is_beside_is_never_out_of_reach() -> None:
+    # the same lane, the car 5 m ahead of c0 (inside the gap to c1): it only adapts its speed there
+    lane = [_car(f"c{k}", 95.0 + 30.0 * k, 20.0) for k in range(4)]
+    gap = choose_gap(105.0, 20.0, EGO_LEN, lane, LO, HI, room=20.0, limit=33.0)
+    assert gap is not None and not gap.late and (gap.front, gap.rear) == ("c1", "c0")
+
+
+def _decider() -> LaneChangeDecider:
+    return LaneChangeDecider(ROAD, DeciderConfig(), cruise_speed=33.0, ego_length=EGO_LEN, safety=True)
+
+
+def test_the_change_left_of_an_ending_lane_is_mandatory_and_asks_the_gap_s_driver() -> None:
+    dec = _decider()
+    lane = [_car(f"c{k}", 40.0 + 30.0 * k, 20.0) for k in range(6)]
+    d = dec.update(0.0, 100.0, ROAD.lane_center(-1), 20.0, lane)
+    assert not d.changing and d.merge_speed is not None
+    assert dec.gap is not None and d.ask == dec.gap[1]  # beside its cooperative gap: asks at once
+    rear = next(o for o in lane if o.name == d.ask)
+    assert rear.s < 100.0 and abs(100.0 - rear.s) < ASK_BESIDE + 30.0
+
+
+def test_the_asked_driver_is_asked_through_the_change() -> None:
+    dec = _decider()
+    dec.update(0.0, 100.0, ROAD.lane_center(-1), 20.0, [_car("f", 160.0, 20.0), _car("r", 90.0, 20.0)])
+    dec.asked = "r"  # asked in the last cycle; now the gap is open: the change starts
+    d = dec.update(0.1, 102.0, ROAD.lane_center(-1), 20.0, [_car("f", 190.0, 20.0), _car("r", 40.0, 20.0)])
+    assert d.changing and d.target_lane == 0 and d.ask == "r"
+    d = dec.update(0.2, 104.0, -1.0, 20.0, [_car("f", 192.0, 20.0), _car("r", 42.0, 20.0)])
+    assert d.changing and d.ask == "r"
+
+
+def test_over_the_line_from_an_ending_lane_the_change_completes_even_when_refused() -> None:
+    dec = _decider()
+    d = dec.update(0.0, 150.0, ROAD.lane_center(-1), 24.0, [])
+    assert d.changing and d.target_lane == 0
+    # a fast car closes in behind in lane 0: the change is refused now, but the car is over the line
+    # (l = -0.6, lane 0) and the lane it left ends 100 m on: returning is no option
+    fast = _car("fast", 130.0, 32.0)
+    assert not admit(152.0, 24.0, EGO_LEN, [fast], LO, HI).ok
+    d = dec.update(0.1, 152.0, -0.6, 24.0, [fast])
+    assert d.changing and d.target_lane == 0 and dec.aborts == 0
+
+
+def test_the_same_refusal_on_a_through_lane_returns_the_car() -> None:
+    road = Road(n_lanes=3, length=2000.0)
+    dec = LaneChangeDecider(road, DeciderConfig(), cruise_speed=33.0, ego_length=EGO_LEN, safety=True)
+    slow = VehicleSnapshot("slow", 175.0, road.lane_center(0), 15.0, 4.8, 1.9)
+    d = dec.update(0.0, 150.0, road.lane_center(0), 24.0, [slow])
+    assert d.changing and d.target_lane == 1
+    lo, hi = road.lane_bounds(1)
+    fast = VehicleSnapshot("fast", 130.0, road.lane_center(1), 32.0, 4.8, 1.9)
+    assert not admit(152.0, 24.0, EGO_LEN, [fast], lo, hi).ok
+    d = dec.update(0.1, 152.0, 1.9, 24.0, [fast])  # over the line into lane 1; its own lane is clear
+    assert not d.changing and d.target_lane == 0 and dec.aborts == 1  # it goes back
+
+
+def test_keeping_right_never_moves_into_a_lane_that_ends() -> None:
+    dec = _decider()
+    dec.lane = 0  # merged already, the acceleration lane still beside the car, and empty
+    for k in range(30):
+        d = dec.update(10.0 + 0.1 * k, 60.0 + 2.0 * k, ROAD.lane_center(0), 24.0, [])
+        assert not d.changing and d.target_lane == 0
