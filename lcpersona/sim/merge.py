@@ -8,20 +8,26 @@ while the change is refused (:meth:`lcpersona.sim.decider.LaneChangeDecider.upda
 1. the gaps of the target lane are the stretches between consecutive vehicles there (and the open
    stretches ahead of the first and behind the last), each moving at the mean speed of the two
    vehicles that bound it (the one that does, for an open stretch; the ego's speed for an empty lane);
-2. a gap is a candidate when the same admission rules that decide the change itself
-   (:func:`lcpersona.safety.rules.admit`: Apollo's gaps, UN R157 behind, RSS ahead) admit the ego
-   at its centre at its speed, and when the car can come beside its centre before the lane ends
-   with room left for the change (``MERGE_ROOM``) at ``ALIGN_SPEED`` of relative speed at most;
-3. the candidate nearest to the car is chosen (ties: the one ahead; the gap of the last cycle
-   unless another is ``STICKY`` metres nearer), and the car's reference speed
-   becomes the gap's speed plus ``d / ALIGN_TIME`` (``d``: the gap's centre ahead of the car, so it
-   closes in over about ALIGN_TIME seconds; at most ALIGN_SPEED faster than the gap, half of it
-   slower: falling back far below the flow would make the cars behind close in), within [0, the
-   road's limit].
+2. in a gap between two vehicles the car aims for the place, of ``PLACES`` along it, that the same
+   admission rules that decide the change itself (:func:`lcpersona.safety.rules.admit`: Apollo's
+   gaps, UN R79 / R157 behind, RSS ahead) admit nearest to the car, else the place with the largest
+   margin (:func:`_place`); at an open end, one ``OPEN_HEADWAY`` from its vehicle;
+3. a gap no place of which is admitted is still aimed for as *cooperative* when a driver behind it
+   could open it and it is at least the car's length plus ``COOP_GAP`` long (that driver is asked
+   to, by the decider); it counts ``COOP_PENALTY`` metres further away;
+4. a gap is reachable when the car can come beside its place before the lane ends with room left
+   for the change (``MERGE_ROOM``) at ``ALIGN_SPEED`` of relative speed at most; a gap between two
+   vehicles the car is already beside always is. A gap ahead out of reach is dropped; one behind is
+   the last resort (``late``, ``LATE_PENALTY`` metres further);
+5. the nearest gap so counted is chosen (ties: the one ahead; the gap of the last cycle unless
+   another is ``STICKY`` metres nearer), and the car's reference speed becomes the gap's speed plus
+   ``d / ALIGN_TIME`` (``d``: the place ahead of the car, so it closes in over about ALIGN_TIME
+   seconds; at most ALIGN_SPEED faster than the gap, half of it slower: falling back far below the
+   flow would make the cars behind close in), within [0, the road's limit].
 
-No candidate: no merge speed; the car brakes for the end of its lane in good time and waits there.
-The admission alone decides when the change starts: the merge speed only brings the car to where
-the admission will hold.
+No gap at all: no merge speed; the car keeps its speed and brakes for the end of its lane once it
+is within :func:`stop_room`, and waits there. The admission alone decides when the change starts:
+the merge speed only brings the car to where the admission will hold.
 """
 
 from __future__ import annotations

@@ -99,8 +99,7 @@ class SpeedPlanning:
         veh = self.vehicle
         s_upper = np.full(len(tk), np.inf)
         # the station reference runs at the cruise speed (the merge speed while closing in on a gap)
-        cruise = self.cruise if self.merge_speed is None else min(self.merge_speed, self.cruise)
-        v_ref = min(cruise, float(self.road.speed_limits(np.array([start.s]), self.speed_limit)[0]))
+        v_ref = min(self._own_cruise(), float(self.road.speed_limits(np.array([start.s]), self.speed_limit)[0]))
         s_ref = start.s + start.v * tk + 0.5 * (v_ref - start.v) * np.minimum(tk, 4.0) * tk / 4.0
         ahead = [o for o in others if o.s - o.length / 2 > start.s + self.front_offset]
         if ahead:
@@ -250,11 +249,16 @@ class SpeedPlanning:
             limit = np.minimum(limit, _braking_speeds(v0, start.a, decel, tk, o.v))
         return limit
 
+    def _own_cruise(self) -> float:
+        """The car's own cruise speed, or the decider's merge speed below it while the car closes in
+        on a gap to merge into (:mod:`lcpersona.sim.merge`) [m/s]."""
+        return self.cruise if self.merge_speed is None else min(self.merge_speed, self.cruise)
+
     def _cruise_for(self, start: PlanStart, others: list[VehicleSnapshot]) -> float:
         """The cruise reference: the car's own, raised (up to the road's limit) towards a faster vehicle
         approaching from behind in its lane inside UN R79's critical distance (keep the gap)."""
         if self.merge_speed is not None:  # closing in on a gap to merge into (lcpersona.sim.merge)
-            return min(self.merge_speed, self.cruise)
+            return self._own_cruise()
         if not self.safety:
             return self.cruise
         lo, hi = self.road.lane_bounds(self.road.lane_of(start.l))
