@@ -7,13 +7,13 @@ import math
 from dataclasses import dataclass
 
 from lcpersona.safety.rules import APOLLO_ONLY, Admission, admit
-from lcpersona.sim.merge import choose_gap, stop_room
+from lcpersona.sim.merge import ALIGN_SPEED, choose_gap, stop_room
 from lcpersona.sim.road import Road
 from lcpersona.sim.scenario import DeciderConfig
 from lcpersona.sim.traffic import VehicleSnapshot
 
 __all__ = [
-    "ASK_AFTER", "ASK_BESIDE", "FOLLOW_TIME_GAP", "QUEUE_GAP", "Decision", "LaneChangeDecider", "is_clear",
+    "ASK_AFTER", "ASK_AHEAD", "ASK_BESIDE", "FOLLOW_TIME_GAP", "QUEUE_GAP", "Decision", "LaneChangeDecider", "is_clear",
 ]  # fmt: skip
 
 #: A slower vehicle closer than this ahead blocks the lane whatever the closing speed [m] ...
@@ -26,8 +26,13 @@ FOLLOW_TIME_GAP = 2.0
 #: the ego signals and asks that vehicle to let it in [s] (:attr:`Decision.ask`).
 ASK_AFTER = 3.0
 #: Merging into a gap that must open first (:attr:`lcpersona.sim.merge.Gap.cooperative`), the car
-#: asks the gap's rear driver once it is this close to the gap's centre [m].
+#: asks the gap's rear driver once it is this close to the place it aims for [m], or will be
+#: within ASK_AHEAD at the speeds now [s] (a car slow at the end of its lane asks the driver coming
+#: up behind in time for it to ease off). So does a car more than half ALIGN_SPEED slower than its
+#: gap (nearly stopped at its lane's end): the gap was judged at the gap's speed, which the car
+#: cannot match before the gap is beside it.
 ASK_BESIDE = 30.0
+ASK_AHEAD = 4.0
 
 
 def is_clear(
@@ -215,7 +220,9 @@ class LaneChangeDecider:
         self.gap = (gap.front, gap.rear) if gap is not None else None
         if gap is None:
             return None, ""
-        beside = gap.cooperative and gap.rear and abs(gap.center - s) < ASK_BESIDE
+        d, closing = gap.center - s, v - gap.speed  # the place ahead of the car, and how fast it nears
+        near = abs(d) < ASK_BESIDE or (d * closing > 0.0 and abs(d) < ASK_AHEAD * abs(closing))
+        beside = (gap.cooperative or closing < -0.5 * ALIGN_SPEED) and gap.rear and near
         # a driver asked keeps being asked while the car aims for the gap in front of it (an opened
         # gap is then no longer refused, but closes again if its driver is let go)
         return gap.merge_speed, gap.rear if beside or (gap.rear and gap.rear == self.asked) else ""

@@ -62,8 +62,9 @@ ENTRY_ROOM = 150.0
 OFF_ROUTE_HEADING = math.radians(30.0)  # an off-route vehicle heading further from the road's is on a crossing road
 DL_SMOOTHING = 0.5  # weight of the newest difference in the lateral-speed estimate
 #: Cooperation (SumoTraffic.yield_to): a driver asked to let the ego in slows at this rate [m/s^2]
-#: (gentle: a third of R157's 3 m/s^2), in ramps of YIELD_RAMP [s] renewed while the ego asks, to no
-#: less than the ego's speed minus YIELD_UNDERCUT [m/s] (so that the gap opens) ...
+#: (gentle: a third of R157's 3 m/s^2), in ramps of YIELD_RAMP [s] renewed while the ego asks, to
+#: YIELD_UNDERCUT [m/s] below the slower of its own speed when first asked and the ego's (so that the
+#: gap opens, also in front of a driver that the faster ego is about to pass: it eases off) ...
 YIELD_DECEL = 1.0
 YIELD_RAMP = 1.0
 YIELD_UNDERCUT = 2.0
@@ -354,16 +355,17 @@ class SumoTraffic(SumoProcess):
         """Ask the SUMO driver ``name`` (behind the ego in the lane it wants) to let the ego in, as
         SUMO's lane-change model has a blocked car's follower adapt its speed (LC2013's cooperative
         speed adjustment, which an ego moved by TraCI does not get): it slows by YIELD_DECEL for
-        YIELD_RAMP, no lower than the ego's speed minus YIELD_UNDERCUT nor YIELD_FLOOR of its speed
-        when first asked, and drives on by its own model once the ego stops asking. Whether the gap
-        is then enough is the admission's decision. ``counts.yielded``: the drivers asked."""
+        YIELD_RAMP, no lower than YIELD_UNDERCUT below the slower of the ego's speed and its own when
+        first asked, nor YIELD_FLOOR of the latter, and drives on by its own model once the ego stops
+        asking. Whether the gap is then enough is the admission's decision. ``counts.yielded``: the
+        drivers asked."""
         tc = self._tc
         if tc is None or name in (EGO_ID, SHADOW_ID) or name not in self._accel:
             return
         try:
             v = float(tc.vehicle.getSpeed(name))
             first = self._yielded.setdefault(name, v)
-            floor = max(ego_v - YIELD_UNDERCUT, YIELD_FLOOR * first)
+            floor = max(min(ego_v, first) - YIELD_UNDERCUT, YIELD_FLOOR * first)
             if v > floor:
                 tc.vehicle.slowDown(name, max(v - YIELD_DECEL * YIELD_RAMP, floor), YIELD_RAMP)
         except Exception as exc:

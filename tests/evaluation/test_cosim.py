@@ -329,11 +329,12 @@ def test_evaluate_refuses_a_route_slower_than_30_kmh(
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("ego_v", [24.0, 0.0])
+@pytest.mark.parametrize("ego_v", [24.0, 0.0, 34.0])
 def test_a_sumo_driver_asked_to_let_the_ego_in_slows_gently(small_net: Path, ego_v: float) -> None:
     """The ego asks a car 40 m behind in the left lane (30 m/s) to let it in, every cycle for 15 s:
     the car slows at YIELD_DECEL, down to the ego's speed less YIELD_UNDERCUT, and for an ego that
-    stands (behind a broken-down car) to YIELD_FLOOR of its speed, not to a stop."""
+    stands (behind a broken-down car) to YIELD_FLOOR of its speed, not to a stop. Behind an ego
+    faster than itself (passing it to merge in front) it eases off by YIELD_UNDERCUT."""
     route = load_route(small_net)
     ref = route.road.reference
     tc = load_libsumo()
@@ -357,10 +358,12 @@ def test_a_sumo_driver_asked_to_let_the_ego_in_slows_gently(small_net: Path, ego
             speeds.append(tc.vehicle.getSpeed("car"))
         traffic.yield_to("ego", 24.0)  # itself, and names SUMO does not know: nothing happens
         traffic.yield_to("nobody", 24.0)
-    # about YIELD_DECEL (SUMO's slowDown ramps; the first step starts from the settled speed)
-    assert v0 - speeds[19] == pytest.approx(2.0 * YIELD_DECEL, abs=0.25)
+    # about YIELD_DECEL over the first second (SUMO's slowDown ramps; the first step starts from the
+    # settled speed)
+    assert v0 - speeds[9] == pytest.approx(1.0 * YIELD_DECEL, abs=0.25)
     assert min(b - a for a, b in zip(speeds[1:], speeds[:-1], strict=True)) >= -1e-6  # it only slows
     assert max(a - b for a, b in zip(speeds[1:], speeds[:-1], strict=True)) <= 0.1 * YIELD_DECEL + 0.02
-    floor = max(ego_v - YIELD_UNDERCUT, YIELD_FLOOR * v0)
+    floor = max(min(ego_v, v0) - YIELD_UNDERCUT, YIELD_FLOOR * v0)
+    assert floor <= v0 - YIELD_UNDERCUT  # it slows in every case
     assert min(speeds) == pytest.approx(floor, abs=0.15)  # and no lower than that
     assert traffic.counts.yielded == 1

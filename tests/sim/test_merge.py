@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from lcpersona.safety.rules import admit
-from lcpersona.sim.decider import ASK_BESIDE, LaneChangeDecider
+from lcpersona.sim.decider import ASK_AHEAD, ASK_BESIDE, LaneChangeDecider
 from lcpersona.sim.merge import LANE_END_DECELERATION, LANE_END_MARGIN, choose_gap, stop_room
 from lcpersona.sim.road import Road
 from lcpersona.sim.scenario import DeciderConfig
@@ -84,6 +84,24 @@ def test_the_change_left_of_an_ending_lane_is_mandatory_and_asks_the_gap_s_drive
     assert dec.gap is not None and d.ask == dec.gap[1]  # beside its cooperative gap: asks at once
     rear = next(o for o in lane if o.name == d.ask)
     assert rear.s < 100.0 and abs(100.0 - rear.s) < ASK_BESIDE + 30.0
+
+
+@pytest.mark.parametrize("rear_s", [110.0, 130.0, 150.0])
+def test_a_car_slow_at_its_lane_s_end_asks_the_driver_coming_up_in_time(rear_s: float) -> None:
+    # 25 m before the end at 2 m/s, beside the rear of a car ("a") that leaves no gap ahead the car
+    # could reach; the next gap ("b" / "c", at 22 m/s) comes up from behind: its place is more than
+    # ASK_BESIDE behind the car but reaches it within ASK_AHEAD, so its rear driver is asked now to
+    # ease off, whether the gap was judged open (at its own speed) or one to be opened
+    lane = [_car("a", 228.0, 22.0), _car("b", 206.0, 22.0), _car("c", rear_s, 22.0)]
+    dec = _decider()
+    d = dec.update(0.0, 225.0, ROAD.lane_center(-1), 2.0, lane)
+    gap = choose_gap(225.0, 2.0, EGO_LEN, lane, LO, HI, room=25.0, limit=33.0)
+    assert gap is not None and (gap.front, gap.rear) == ("b", "c") and dec.gap == ("b", "c")
+    assert ASK_BESIDE < 225.0 - gap.center < ASK_AHEAD * (22.0 - 2.0)
+    assert d.ask == "c" and not d.changing
+    # the same gap at the same distance, the car at the gap's speed: it is not coming up yet
+    d = _decider().update(0.0, 225.0, ROAD.lane_center(-1), 22.0, lane)
+    assert d.ask == ""
 
 
 def test_the_asked_driver_is_asked_through_the_change() -> None:
