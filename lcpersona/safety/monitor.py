@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from lcpersona.safety.geometry import body_center, box_corners, boxes_overlap, corner_offsets
+from lcpersona.safety.geometry import body_center, box_corners, boxes_overlap, corner_offsets, corner_offsets_along
 from lcpersona.safety.rules import R79_DECELERATION, r79_critical_distance
 
 if TYPE_CHECKING:
@@ -191,14 +191,16 @@ def monitor_run(result: SimResult, *, external_collisions: Sequence[tuple[float,
     if math.isfinite(hit_t):
         violations.append((hit_t, f"collision with {hit_with}"))
 
-    # off-road: any footprint corner past the outer lane edges (an acceleration lane's edge up to its
-    # end, at the front bumper's station: the lane ends under the front first)
+    # off-road: any footprint corner past the outer lane edges at that corner's own station (an
+    # acceleration lane's edge up to its end: a car pulling out at its end has its rear corner over
+    # the lane's last metres while its front is already beside the narrowed road)
     psi = yaw - road.reference.headings(s)
     psi = (psi + math.pi) % (2.0 * math.pi) - math.pi
     l_c = l + veh.center_offset * np.sin(psi)
+    s_c = s + veh.center_offset * np.cos(psi)
     corners = l_c[:, None] + corner_offsets(psi, veh.length, veh.width)
-    lo, hi = road.edges_at(s + veh.front_offset)
-    k_off = _first((corners.min(axis=1) < lo - 1e-6) | (corners.max(axis=1) > hi + 1e-6))
+    lo, hi = road.edges_at(s_c[:, None] + corner_offsets_along(psi, veh.length, veh.width))
+    k_off = _first(np.any((corners < lo - 1e-6) | (corners > hi + 1e-6), axis=1))
     if k_off is not None:
         violations.append((float(t[k_off]), "off the road"))
 

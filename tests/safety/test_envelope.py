@@ -156,3 +156,32 @@ def test_offroad_is_any_corner_past_the_edge() -> None:
     rep = monitor_run(SimResult(**{**res.__dict__, "trace": tr}))
     assert rep.offroad and rep.offroad_at == pytest.approx(float(tr["t"].iloc[k]))
     assert not monitor_run(res).offroad
+
+
+def test_offroad_at_an_acceleration_lane_s_end_looks_at_each_corner_s_station() -> None:
+    import dataclasses
+
+    from lcpersona.safety.geometry import corner_offsets, corner_offsets_along
+
+    res = simulate(PAPER_TABLE[("normal", "L2")])
+    veh, k, psi = res.vehicle, len(res.trace) // 2, 0.35
+    s_k = float(res.trace["s"].iloc[k])
+    # lane -1 ends under the body's centre
+    road = dataclasses.replace(res.scenario.road, entry_end=s_k + veh.center_offset * np.cos(psi))
+    scenario = dataclasses.replace(res.scenario, road=road)
+    # pulling out of lane -1 at its end: the centre 0.3 m inside lane 0's right edge, turned left by psi
+    l_k = -road.lane_width / 2 + 0.3 - veh.center_offset * np.sin(psi)
+    lateral = l_k + veh.center_offset * np.sin(psi) + corner_offsets(psi, veh.length, veh.width)
+    along = s_k + veh.center_offset * np.cos(psi) + corner_offsets_along(psi, veh.length, veh.width)
+    # the front corners are past the lane's end and inside lane 0; the rear-right one is over lane -1
+    assert np.all(along[:2] > road.entry_end) and np.all(lateral[:2] > -road.lane_width / 2)
+    assert along[2] < road.entry_end and -1.5 * road.lane_width < lateral[2] < -road.lane_width / 2
+
+    def verdict(ds: float) -> bool:
+        tr = res.trace.copy()
+        heading = psi + float(road.reference.headings(np.array([s_k + ds]))[0])
+        tr.loc[k, ["s", "l", "heading"]] = [s_k + ds, l_k, heading]
+        return monitor_run(SimResult(**{**res.__dict__, "trace": tr, "scenario": scenario})).offroad
+
+    assert not verdict(0.0)  # every corner on the road at its own station (the front bumper's said off-road)
+    assert verdict(6.0)  # 6 m on, the rear-right corner is past the lane's end too: off the road
