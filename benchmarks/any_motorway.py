@@ -9,7 +9,8 @@ lane changes per km beside SUMO's own car's on the same seeds.
 With ``--entry`` every route starts on the network's first on-ramp that runs into an acceleration
 lane instead (the ego merges from it; networks without one are skipped and listed), and each row
 also gives the merges: how many drives merged, the latest merge start [s] and the hardest braking
-of the follower in the target lane over the merges.
+of the follower in the target lane over the merges. A network on which a drive stalls gets a row with
+the error (`error`) and the others go on.
 
     python benchmarks/any_motorway.py [--random 0,1,2,3,4] [--density 12] [--seeds 1] [--workers 2] [--entry] [--json]
 """
@@ -27,7 +28,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from lcpersona.errors import NetworkError
+from lcpersona.errors import NetworkError, TrafficError
 from lcpersona.evaluation.drive import DriveConfig
 from lcpersona.evaluation.report import summary
 from lcpersona.evaluation.table import evaluate_table
@@ -131,7 +132,10 @@ def main() -> None:
     for density in [float(d) for d in args.density.split(",")]:
         for name, net, start, end in nets:
             cfg = DriveConfig(net=net, start_edge=start, end_edge=end, demand=TrafficDemand(density=density))
-            row = measure(name, cfg, list(range(1, args.seeds + 1)), args.workers)
+            try:
+                row = measure(name, cfg, list(range(1, args.seeds + 1)), args.workers)
+            except TrafficError as exc:  # a drive that stalled: the network's row says so, the others go on
+                row = {"network": name, "density": density, "error": str(exc)}
             rows.append(row)
             if not args.json:
                 print(json.dumps(row), flush=True)
