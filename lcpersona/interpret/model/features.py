@@ -6,6 +6,15 @@ few words that only start like a cue, :data:`NOT_CUES`); a negator flips the cue
 (:mod:`lcpersona.interpret.rules.negation`), and "too <speed word>" ("too fast", "too timid"), "slow
 <traffic>" or the rhetorical question "could you (possibly) go any slower?" is a complaint that
 asks for the opposite.
+
+Four counts read the structure of requests that carry no style word of their own: time to spare
+("we left early", "plenty of time", "the meeting got pushed back"; negated, "we don't have loads of
+time", it is a hurry), a wish to stay below the road's limit
+(:attr:`~lcpersona.interpret.rules.constraints.SpeedConstraints.below_limit`), a manoeuvre with no
+other cue ("take the next exit", "merge left after the truck": no style is asked for), and a
+negated overtaking action ("we don't need to get past him", "no overtaking", "don't feel you have
+to keep up"), which asks for restraint. "Speed" in "speed limit", "speed trap", "speed camera" is
+no fast cue.
 """
 
 from __future__ import annotations
@@ -44,8 +53,31 @@ NOT_CUES = {"hardly", "hardware", "later", "lately", "latest", "latex", "rack", 
             "painter", "napkin", "napkins", "scarf", "scarves", "software", "terrific", "icon", "icons"}  # fmt: skip
 CUE_NAMES: tuple[str, ...] = (
     "fast", "slow", "normal", "not_fast", "not_slow", "not_normal", "too_fast", "too_slow",
-    "stated_max", "stated_speed",
+    "stated_max", "stated_speed", "spare", "not_spare", "below_limit", "manoeuvre_only", "not_overtake",
 )  # fmt: skip
+#: Time to spare: no hurry, said without a speed word. Negated ("we don't have loads of time", "no
+#: time to spare") it is a hurry. Matched as phrases on the lower-cased text.
+SPARE = ("plenty of time", "loads of time", "lots of time", "heaps of time", "tons of time", "bags of time",
+         "all the time in the world", "time to spare", "time in hand", "time on our hands", "left early",
+         "set off early", "left in good time", "running early", "we're early", "we are early", "ahead of schedule",
+         "ahead of time", "no deadline", "pushed back", "postponed", "got cancelled", "been cancelled",
+         "isn't until", "is not until", "not until", "nobody's waiting", "no one's waiting", "nobody is waiting",
+         "no one is waiting", "nobody's expecting", "no one's expecting", "can afford to", "take your time",
+         "take our time", "hours to spare", "in no rush", "in no hurry", "don't need to be anywhere",
+         "not expected until", "moved to later", "moved to tomorrow", "moved back")  # fmt: skip
+#: Overtaking actions: counted only when negated ("no overtaking", "we don't need to get past him");
+#: un-negated, a manoeuvre names no style by itself ("overtake the truck when there's a gap").
+OVERTAKE = ("overtake", "overtakes", "overtaking", "overtaken", "pass", "passing", "get past", "getting past",
+            "keep up", "keeping up", "chase", "chasing", "weave", "weaving", "cut in", "cutting in",
+            "squeeze in", "push in", "tailgate", "tailgating")  # fmt: skip
+#: Words of a route, a manoeuvre or a drive mode: with no other cue, the command names no style. (Overtaking
+#: words are left out: "overtake that van now" is often a request for pace.)
+MANOEUVRE = ("exit", "turn-off", "turnoff", "junction", "lane", "merge", "fork", "signs", "turn", "straight",
+             "roundabout", "slip", "ramp", "interchange", "motorway", "highway", "ring", "bypass", "route",
+             "directions", "indicate", "eco", "mode")  # fmt: skip
+#: "speed <one of these>" names a rule or a device, not a wish for speed
+SPEED_NOUNS = {"limit", "limits", "trap", "traps", "camera", "cameras", "bump", "bumps", "sign", "signs",
+               "check", "checks", "zone", "zones", "restriction", "restrictions"}  # fmt: skip
 #: "too <one of these>" is a complaint about speed that asks for the opposite ("too fast", "too timid").
 FAST_LITERAL = ("fast", "quick", "aggress", "sharp", "sport", "hard", "rough", "rush", "hast")
 SLOW_LITERAL = ("slow", "gentl", "careful", "cautious", "timid", "soft", "calm", "sluggish", "hesitant", "polite")
@@ -60,7 +92,7 @@ _LISTS = (("dawdle", DAWDLE), ("fast", FAST), ("slow", SLOW), ("normal", NORMAL)
 def _cues(tokens: list[str], text: str) -> tuple[list[tuple[int, str]], set[int]]:
     found: list[tuple[int, str]] = []
     for i, tok in enumerate(tokens):
-        if tok in NOT_CUES:
+        if tok in NOT_CUES or (tok == "speed" and i + 1 < len(tokens) and tokens[i + 1] in SPEED_NOUNS):
             continue
         for name, stems in _LISTS:
             if any(" " not in s and tok.startswith(s) for s in stems):
@@ -74,6 +106,15 @@ def _cues(tokens: list[str], text: str) -> tuple[list[tuple[int, str]], set[int]
     return found, negated_positions(tokens)
 
 
+def _phrases(phrases: Sequence[str], tokens: list[str], text: str) -> list[int]:
+    """Token index of each occurrence of the ``phrases`` in ``text`` (whole words)."""
+    out = []
+    for ph in phrases:
+        for m in re.finditer(rf"(?<![a-z']){re.escape(ph)}(?![a-z])", text):
+            out.append(len(_TOKEN.findall(text[: m.start()])))
+    return out
+
+
 def _rhetorical_any(tokens: list[str], i: int) -> bool:
     """Token ``i`` is the comparative of a rhetorical "any <comparative>" ("any slower", "any more
     carefully")."""
@@ -82,9 +123,10 @@ def _rhetorical_any(tokens: list[str], i: int) -> bool:
 
 
 def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
-    """(n, 10) counts: fast, slow, normal cues; the same negated; "too" + fast / slow cue; and
-    whether the text states a maximum speed (or keeping to the limit) and a target or minimum speed
-    (:mod:`lcpersona.interpret.rules.constraints`)."""
+    """(n, 15) counts (:data:`CUE_NAMES`): fast, slow, normal cues; the same negated; "too" + fast /
+    slow cue; whether the text states a maximum speed (or keeping to the limit) and a target or
+    minimum speed (:mod:`lcpersona.interpret.rules.constraints`); time to spare, plain and negated;
+    a wish to stay below the limit; a manoeuvre with no other cue; negated overtaking actions."""
     out = np.zeros((len(texts), len(CUE_NAMES)))
     for row, raw in enumerate(texts):
         said = parse_constraints(raw)
@@ -95,6 +137,13 @@ def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
         text = raw.lower().replace("\u2019", "'")  # a typographic apostrophe: "don’t" is "don't"
         tokens = _TOKEN.findall(text)
         found, negated = _cues(tokens, text)
+        out[row, CUE_NAMES.index("below_limit")] = float(said.below_limit)
+        for i in _phrases(SPARE, tokens, text):
+            out[row, CUE_NAMES.index("not_spare" if i in negated else "spare")] += 1
+        out[row, CUE_NAMES.index("not_overtake")] = float(sum(i in negated for i in _phrases(OVERTAKE, tokens, text)))
+        spare = out[row, CUE_NAMES.index("spare")] + out[row, CUE_NAMES.index("not_spare")]
+        if not found and said.empty and not spare and any(t in MANOEUVRE for t in tokens):
+            out[row, CUE_NAMES.index("manoeuvre_only")] = 1.0
         question = text.rstrip().endswith("?")
         for i, name in found:
             tok = tokens[i] if i < len(tokens) else ""

@@ -21,11 +21,12 @@ from lcpersona.interpret.retrieval.embedder import embedder_tag
 __all__ = ["CUE_WEIGHT", "C_EMBED", "C_TFIDF", "EMBED_WEIGHT", "CompiledHeads", "TwoHeads", "cached_heads", "model_key"]
 
 # The style interpreter's heads (the classifier and its grouped cross-validation; chosen by that
-# cross-validation on the RAG set, docs/interpretation.md):
-EMBED_WEIGHT = 0.5  # share of the embedding head in the mean of the two heads
-CUE_WEIGHT = 0.5  # scale of the cue counts appended to both heads' inputs
+# cross-validation on the RAG set, docs/interpretation.md; re-chosen with the 15 cue counts: 0.4 / 1.0 /
+# 4 / 20 against 0.5 / 0.5 / 4 / 10 before):
+EMBED_WEIGHT = 0.4  # share of the embedding head in the mean of the two heads
+CUE_WEIGHT = 1.0  # scale of the cue counts appended to both heads' inputs
 C_EMBED = 4.0
-C_TFIDF = 10.0
+C_TFIDF = 20.0
 
 
 class TwoHeads:

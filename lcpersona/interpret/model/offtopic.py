@@ -124,10 +124,13 @@ class OffTopicCheck:
 
 def names_the_driving(texts: Sequence[str]) -> np.ndarray:
     """Whether each command holds a cue word of a style (fast, slow or normal; negated, or in a
-    complaint such as "too slow")."""
-    from lcpersona.interpret.model.features import cue_features
+    complaint such as "too slow"), a stated speed or time to spare; a manoeuvre word alone ("turn
+    on the radio") does not count."""
+    from lcpersona.interpret.model.features import CUE_NAMES, cue_features
 
-    return np.asarray(cue_features(list(texts)).sum(axis=1) > 0)
+    cues = cue_features(list(texts))
+    cues[:, CUE_NAMES.index("manoeuvre_only")] = 0.0
+    return np.asarray(cues.sum(axis=1) > 0)
 
 
 def _heads(random_state: int) -> TwoHeads:

@@ -10,6 +10,13 @@ context word before it and lies in 20-250 km/h (10-155 mph); "exit 23", "in 10 m
 "300 metres", "at 5 pm" are not speeds. "The (posted / speed) limit" without a number is
 ``keep_to_limit``.
 
+Where the command says what the road's limit is ("the limit's 120", "in a 100 zone", "the signs say
+80") that is ``stated_limit_kmh``, and a wish below the limit is ``below_limit``: a stated maximum or
+target at least :data:`BELOW_LIMIT_KMH` under the stated limit ("the limit's 120, but keep it at
+100"), a bound with a degree word ("well under 100", "a little below the limit", "nowhere near the
+limit") or "even if the limit is higher". Keeping to the limit is a normal wish; staying below it is
+a careful one, and neither asks for speed.
+
 :meth:`SpeedConstraints.reference` turns them into the planner's reference speed, always capped at
 the road's legal limit: a wish above the limit is reported as capped, never driven.
 """
@@ -20,7 +27,7 @@ import math
 import re
 from dataclasses import dataclass
 
-__all__ = ["KMH_PER_MPH", "TRACKING_MARGIN_KMH", "SpeedConstraints", "parse_constraints"]
+__all__ = ["BELOW_LIMIT_KMH", "KMH_PER_MPH", "TRACKING_MARGIN_KMH", "SpeedConstraints", "parse_constraints"]
 
 KMH_PER_MPH = 1.609344
 #: A stated maximum (or the legal limit) that binds is driven this much below [km/h]: the speed
@@ -28,6 +35,8 @@ KMH_PER_MPH = 1.609344
 TRACKING_MARGIN_KMH = 1.0
 #: plausible speeds, km/h (a stated speed outside is not a speed: "take exit 300")
 KMH_RANGE = (20.0, 250.0)
+#: a stated maximum or target this far under the road's stated limit is a wish to stay below it [km/h]
+BELOW_LIMIT_KMH = 5.0
 
 _NUM = r"(\d{2,3}(?:\.\d+)?)"
 _MPH = r"(?:mph|miles?\s+(?:per|an|a)\s+hour|miles?)"
@@ -104,6 +113,24 @@ _LIMIT = re.compile(
     r"\b(?:(?:the |a |our )?(?:posted |legal |speed |signed )limit|(?:the )?limits? on the signs?|speed limits?)\b",
     re.IGNORECASE,
 )
+#: the road's limit as the command states it ("the limit's 120", "a 100 zone", "the signs say 80 mph")
+_ROAD_LIMIT = re.compile(
+    r"(?:\blimits?(?:'s|\s+is|\s+here\s+is|\s+here's|\s+of|\s+says?)?|\bsigns?\s+says?|\bsigned\s+at|\bposted\s+at)"
+    r"\s+(?:about\s+|only\s+|just\s+)?(?P<a>\d{2,3})(?!\d)(?:\s*(?P<ua>mph|km/h|kph|kmh))?"
+    r"|\b(?:a|an|the|this|it's\s+a|in\s+a)\s+(?P<b>\d{2,3})(?:\s*(?P<ub>mph|km/h|kph|kmh))?\s*(?:-\s*)?"
+    r"(?:zone|limit|road|area|stretch)\b",
+    re.IGNORECASE,
+)
+#: a bound with a degree below it: "well under 100", "a little below the limit", "nowhere near the limit"
+_DEGREE_BELOW = re.compile(
+    r"\b(?:well|way|far|comfortably|safely|a\s+(?:little|bit|touch|tad)|a\s+little\s+bit|slightly|bit|"
+    r"somewhat|a\s+few\s+(?:km/h|kph|mph|k))\s+(?:under|below|beneath|less\s+than|slower\s+than)\s+(?:the\s+)?"
+    r"(?:\d|(?:posted\s+|legal\s+|speed\s+|signed\s+)?limit)"
+    r"|\b(?:nowhere\s+near|not\s+anywhere\s+near|not\s+(?:even\s+)?(?:close\s+to|near))\s+(?:the\s+)?"
+    r"(?:\d|(?:posted\s+|legal\s+|speed\s+|signed\s+)?limit)"
+    r"|\beven\s+(?:if|though)\s+the\s+(?:speed\s+)?limit(?:'s|\s+is)\s+(?:higher|more|faster)",
+    re.IGNORECASE,
+)
 _ABOVE_LIMIT = re.compile(
     r"\b(?:over|above|past|beyond|exceed(?:ing)?|break(?:ing)?|ignore|ignoring)\s+(?:the\s+)?(?:posted\s+|legal\s+|speed\s+)?limit",
     re.IGNORECASE,
@@ -119,6 +146,8 @@ class SpeedConstraints:
         min_speed_kmh: do not go slower.
         target_speed_kmh: drive at this speed.
         keep_to_limit: "keep to the (posted / speed) limit" without a number.
+        stated_limit_kmh: the road's limit as the command states it ("the limit's 120").
+        below_limit: the wish is to stay below the road's limit (module docstring).
         spans: the text of each speed read (for the explanation).
     """
 
@@ -126,6 +155,8 @@ class SpeedConstraints:
     min_speed_kmh: float = math.nan
     target_speed_kmh: float = math.nan
     keep_to_limit: bool = False
+    stated_limit_kmh: float = math.nan
+    below_limit: bool = False
     spans: tuple[str, ...] = ()
 
     @property
@@ -143,6 +174,8 @@ class SpeedConstraints:
             "min_speed_kmh": num(self.min_speed_kmh),
             "target_speed_kmh": num(self.target_speed_kmh),
             "keep_to_limit": self.keep_to_limit,
+            "stated_limit_kmh": num(self.stated_limit_kmh),
+            "below_limit": self.below_limit,
         }
 
     def reference(self, cruise_kmh: float, legal_limit_kmh: float) -> tuple[float, bool]:
@@ -215,10 +248,26 @@ def parse_constraints(text: str) -> SpeedConstraints:
         unit = _UNIT.match(text, m.end())
         spans.append(f"{kind} {text[m.start() : unit.end() if unit else m.end()].strip()}")
     limit = bool(_LIMIT.search(text)) and not _ABOVE_LIMIT.search(text) and "max" not in found
+    road = _road_limit(text)
+    wished = [v for k, v in found.items() if k in ("max", "target") and not math.isclose(v, road)]
+    below = bool(_DEGREE_BELOW.search(text)) or any(v <= road - BELOW_LIMIT_KMH for v in wished)
     return SpeedConstraints(
         max_speed_kmh=found.get("max", math.nan),
         min_speed_kmh=found.get("min", math.nan),
         target_speed_kmh=found.get("target", math.nan),
         keep_to_limit=limit,
+        stated_limit_kmh=road,
+        below_limit=below,
         spans=tuple(spans),
     )
+
+
+def _road_limit(text: str) -> float:
+    """The road's limit the text states [km/h] (the last one), or NaN."""
+    out = math.nan
+    for m in _ROAD_LIMIT.finditer(text):
+        value, unit = (m.group("a"), m.group("ua")) if m.group("a") else (m.group("b"), m.group("ub"))
+        kmh = float(value) * (KMH_PER_MPH if unit and unit.lower() == "mph" else 1.0)
+        if KMH_RANGE[0] <= kmh <= KMH_RANGE[1]:
+            out = kmh
+    return out

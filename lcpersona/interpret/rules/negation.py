@@ -8,12 +8,16 @@ The scope of a negator is the next :data:`SCOPE` content tokens; function words 
 "the", "any", "such", "need", "have", "got" ...) are inside the scope without using it up ("no
 need to be so careful": "careful" is negated). A scope ends early at a clause boundary
 (:data:`SCOPE_END`: "more", "but", "and", "just", "instead", "rather", "only", punctuation):
-"less caution, more speed"; "not fast but steady".
+"less caution, more speed"; "not fast but steady". "Don't forget" and "don't worry" govern only
+their verb (:data:`NOT_NEGATING_AFTER`): "don't forget we left early" does not negate "early".
 """
 
 from __future__ import annotations
 
-__all__ = ["FILLERS", "NEGATORS", "NOT_NEGATING_AFTER_NO", "SCOPE", "SCOPE_END", "is_negator", "negated_positions"]
+__all__ = [
+    "FILLERS", "NEGATORS", "NOT_NEGATING_AFTER", "NOT_NEGATING_AFTER_NO", "SCOPE", "SCOPE_END", "is_negator",
+    "negated_positions",
+]  # fmt: skip
 
 NEGATORS = frozenset({
     "not", "don't", "dont", "no", "never", "less", "stop", "without", "avoid", "neither", "nor", "nothing",
@@ -32,6 +36,9 @@ SCOPE_END = frozenset({"more", "but", "and", "just", "instead", "rather", "only"
 
 #: "no <one of these>" is a fixed phrase, not a negation ("no problem with going fast")
 NOT_NEGATING_AFTER_NO = frozenset({"problem", "problems", "worries", "doubt", "wonder", "kidding", "joke"})
+#: "don't forget we left early", "don't worry, we're early": a negator before one of these governs it
+#: alone, not the request that follows
+NOT_NEGATING_AFTER = frozenset({"forget", "worry"})
 
 
 def is_negator(token: str) -> bool:
@@ -46,6 +53,8 @@ def negated_positions(tokens: list[str]) -> set[int]:
         if not is_negator(tok):
             continue
         if tok == "no" and i + 1 < len(tokens) and tokens[i + 1] in NOT_NEGATING_AFTER_NO:
+            continue
+        if i + 1 < len(tokens) and tokens[i + 1] in NOT_NEGATING_AFTER:
             continue
         left = SCOPE
         for j in range(i + 1, len(tokens)):
