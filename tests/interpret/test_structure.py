@@ -398,5 +398,9 @@ def test_structure_cues_in_minimal_pairs(with_it: str, without: str, name: str) 
 def test_speed_names_a_device_or_rule_not_a_wish_and_dont_forget_is_no_negation() -> None:
     assert _cue("There's a speed camera ahead.", "fast") == 0.0 and _cue("Speed up ahead.", "fast") == 1.0
     assert _cue("Mind the speed limit.", "fast") == 0.0
+    # phrases of restraint and of pace
+    assert _cue("Hang back behind the van.", "slow") == 1.0 and _cue("Park behind the van.", "slow") == 0.0
+    assert _cue("Put your foot down.", "fast") == 1.0 and _cue("Put your bag down.", "fast") == 0.0
+    assert _cue("Don't hang back behind the van.", "not_slow") == 1.0
     assert negated_positions(["don't", "forget", "to", "drive", "carefully"]) == set()
     assert negated_positions(["don't", "drive", "carefully"]) == {1, 2}

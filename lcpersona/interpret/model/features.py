@@ -14,7 +14,9 @@ time", it is a hurry), a wish to stay below the road's limit
 other cue ("take the next exit", "merge left after the truck": no style is asked for), and a
 negated overtaking action ("we don't need to get past him", "no overtaking", "don't feel you have
 to keep up"), which asks for restraint. "Speed" in "speed limit", "speed trap", "speed camera" is
-no fast cue.
+no fast cue. Phrases of restraint ("hang back", "sit behind", "let them pass", "the slow lane") are
+slow cues and phrases of pace ("foot down", "get a move on", "take that gap", "the fast lane", "miss
+my flight") fast ones, negated like any other cue.
 """
 
 from __future__ import annotations
@@ -33,7 +35,9 @@ __all__ = ["CUE_NAMES", "cue_features"]
 FAST = ("aggress", "agress", "sport", "fast", "quick", "speed", "hurr", "rush", "accelerat", "dynamic",
         "assertive", "decisive", "sharp", "snapp", "brisk", "rac", "zoom", "asap", "late", "urgent", "emergenc",
         "floor", "push", "hard", "risk", "bold", "swift", "pace", "step on", "move it", "energ", "lively", "punch",
-        "thrill", "excit", "adrenalin", "flat out")  # fmt: skip
+        "thrill", "excit", "adrenalin", "flat out", "foot down", "get a move on", "get a shift on", "go for it",
+        "take the gap", "take that gap", "go for the gap", "go for that gap", "gun it", "hit the gas", "chop chop",
+        "fast lane", "outside lane", "get past", "miss my", "miss our", "miss the")  # fmt: skip
 #: Words for driving too slowly: a complaint whether or not negated ("you're dawdling", "don't
 #: dawdle", "no need to tiptoe around" all ask for more pace): counted as ``too_slow``.
 DAWDLE = ("timid", "sluggish", "snail", "crawl", "dawdl", "tiptoe", "hesitant", "hang about", "hanging about",
@@ -43,7 +47,9 @@ SLOW = ("slow", "careful", "caution", "cautious", "gentl", "calm", "smooth", "so
         "anxious", "afraid", "fragil", "delicat", "sleep", "asleep", "nap", "baby", "pregnan", "ice", "icy",
         "fog", "rain", "snow", "slipp", "elderly", "grandm", "grandp", "spill", "terrif", "fright", "peace",
         "tone it down", "chill", "hurt", "injur", "surgery", "pain", "lazi", "lazy", "leisur", "hold back",
-        "holding back")  # fmt: skip
+        "holding back", "hang back", "sit behind", "stay behind", "let them go", "let them pass", "let them past",
+        "let everyone pass", "let everyone else pass", "keep well back", "drop back", "back off", "slow lane",
+        "inside lane")  # fmt: skip
 NORMAL = ("normal", "regular", "standard", "usual", "default", "moderat", "balanc", "average", "typical",
           "ordinar", "middle", "medium", "in between", "routine", "as always", "everyday", "on time", "on schedule",
           "sensibl", "reasonabl", "steady", "cruis", "unremarkabl", "unexceptional")  # fmt: skip
