@@ -23,6 +23,7 @@ from lcpersona.interpret.model.decision import (
     decide,
     expected_cost,
     is_risky_error,
+    without_pace,
 )
 from lcpersona.interpret.model.features import CUE_NAMES, cue_features
 from lcpersona.interpret.retrieval.templates import PER_TEMPLATE, expand_templates, template_key
@@ -239,6 +240,31 @@ def test_the_decision_asks_more_of_aggressive() -> None:
     assert is_risky_error("normal", "aggressive") and not is_risky_error("aggressive", "conservative")
 
 
+def test_aggressive_needs_a_request_for_pace() -> None:
+    classes = ("aggressive", "normal", "conservative")
+    # without pace a sure aggressive answer becomes the cheaper of the other two: normal (aggressive read as
+    # conservative costs 2: 0.9 * 2 + 0.04 > 0.9 + 0.06), which never escalates from conservative on p = 0.04
+    assert decide([0.9, 0.04, 0.06], classes) == "aggressive"
+    assert decide([0.9, 0.04, 0.06], classes, pace=False) == "normal"
+    assert decide([0.9, 0.04, 0.06], classes, pace=False, current="conservative") == "conservative"
+    # the other answers are as before
+    assert decide([0.3, 0.1, 0.6], classes, pace=False) == decide([0.3, 0.1, 0.6], classes) == "conservative"
+
+    def cues(text: str) -> dict[str, float]:
+        return dict(zip(CUE_NAMES, cue_features([text])[0], strict=True))
+
+    # a sign of restraint and none of pace; the same with a sign of pace
+    for restrained, paced in [
+        ("Take the next exit.", "Take the next exit, we're late."),
+        ("We left early, so no need to get past him.", "We left early but now we're late, get past him."),
+        ("We don't need to get past him.", "We don't need to get past him, just floor it."),
+        ("Stay well under 100.", "Stay well under 100 but hurry."),
+    ]:
+        assert without_pace(cues(restrained)) and not without_pace(cues(paced)), restrained
+    # no sign of either: the cost matrix alone decides
+    assert not without_pace(cues("I'm late for my flight.")) and not without_pace(cues("The baby is asleep."))
+
+
 TEMPLATES = """\
 # a comment
 @PACE: slowly | gently | calmly
@@ -319,6 +345,11 @@ def test_a_passenger_turn_is_decided_from_the_current_style(embedded: EmbeddedCl
         assert probs[second.style.value] >= ESCALATE_CONFIDENCE
     else:  # kept: a "keep" turn, the profile as it was (not the current style at another intensity)
         assert second.interpretation.uncertain and second.entry.after == first.entry.after
+
+
+def test_a_manoeuvre_alone_is_never_answered_aggressive(embedded: EmbeddedClassifier) -> None:
+    got = embedded.classify_batch(["Take the next exit.", "Get in lane for the airport turn-off."])
+    assert [r.style for r in got] != ["aggressive"] * 2 and all(r.style != "aggressive" for r in got)
 
 
 def test_other_peoples_words_and_instructions_to_the_system(embedded: EmbeddedClassifier) -> None:

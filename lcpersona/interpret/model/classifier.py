@@ -20,8 +20,8 @@ import numpy as np
 
 from lcpersona.errors import RagError
 from lcpersona.intensity import LEVEL_INTENSITY
-from lcpersona.interpret.model.decision import ESCALATE_CONFIDENCE, decide
-from lcpersona.interpret.model.features import cue_features
+from lcpersona.interpret.model.decision import ESCALATE_CONFIDENCE, decide, without_pace
+from lcpersona.interpret.model.features import CUE_NAMES, cue_features
 from lcpersona.interpret.model.heads import (
     C_EMBED,
     C_TFIDF,
@@ -295,13 +295,15 @@ class EmbeddedClassifier:
         reasons = [check_text(t) for t in texts]
         domain = self._domain_reasons(scored, vec, scores[:, 0], reasons)
         per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
+        cues = cue_features(scored)
         out = []
         for row, text in enumerate(texts):
             p = probs[row]
-            style = decide(p, self.classes)
+            pace = not without_pace(dict(zip(CUE_NAMES, cues[row], strict=True)))
+            style = decide(p, self.classes, pace=pace)
             hits = [(self.items[int(i)], float(s)) for s, i in zip(scores[row], ids[row], strict=True) if i >= 0]
             reason = reasons[row] or domain[row]
-            if not reason and current is not None and decide(p, self.classes, current=current) != style:
+            if not reason and current is not None and decide(p, self.classes, current=current, pace=pace) != style:
                 # an unsure answer riskier than the passenger's current style: nothing changes (a "keep"
                 # turn), rather than the current style at an intensity the wording meant for another
                 sure = float(p[list(self.classes).index(style)])
@@ -328,6 +330,9 @@ class EmbeddedClassifier:
                 else "no examples retrieved"
             )
             rev = clauses[row].reason
+            notes = [rev] if rev else []
+            if not pace and decide(p, self.classes) == "aggressive":
+                notes.append("no request for pace, only signs of restraint: not aggressive")
             out.append(
                 Interpretation(
                     text=text,
@@ -335,7 +340,7 @@ class EmbeddedClassifier:
                     level=level_of(x),
                     intensity=x,
                     confidence=float(p[self.classes.index(style)]),
-                    rationale=(f"{rev}; " if rev else "") + f"{len(same)} of {len(hits)} {why}",
+                    rationale="".join(f"{n}; " for n in notes) + f"{len(same)} of {len(hits)} {why}",
                     backend=self.backend_id,
                     retrieved=tuple((h[0].text, h[0].style, h[0].level, h[1]) for h in hits),
                     latency_ms=per,

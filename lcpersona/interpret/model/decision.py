@@ -19,16 +19,27 @@ accuracy), 2 gives 82.3 % / 7.9 %, 2.5 gives 80.6 % / 5.9 %, 3 gives 78.6 % / 5.
 An uncertain answer never escalates: :func:`decide` with the passenger's ``current`` style keeps
 it when the decided style is riskier (aggressive over normal over conservative) and the answer's
 probability is below :data:`ESCALATE_CONFIDENCE`.
+
+Aggressive needs a request for pace. A command whose wording holds a sign of restraint (a manoeuvre
+with no other cue, time to spare, a negated overtaking action, a wish below the road's limit) and
+no sign of pace (a fast cue, a negated slow one, a complaint of slowness, negated time to spare) is
+never answered aggressive (:func:`without_pace`; ``decide(..., pace=False)``): "take the next exit",
+"we left early, so hang back", "we don't need to get past him". Measured on the grouped
+cross-validation (out-of-fold probabilities, 1633 commands): 85.9 -> 86.0 % at the decision,
+non-aggressive answered aggressive 5.2 -> 4.3 %, aggressive recall 80.4 -> 80.0 %.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["COST", "ESCALATE_CONFIDENCE", "RISKY_COST", "RISK_ORDER", "decide", "expected_cost", "is_risky_error"]
+__all__ = [
+    "COST", "ESCALATE_CONFIDENCE", "PACE_CUES", "RESTRAINT_CUES", "RISKY_COST", "RISK_ORDER", "decide", "expected_cost",
+    "is_risky_error", "without_pace",
+]  # fmt: skip
 
 #: the styles from least to most risky
 RISK_ORDER: tuple[str, ...] = ("conservative", "normal", "aggressive")
@@ -42,6 +53,10 @@ COST = np.array([
 ])  # fmt: skip
 #: below this probability, an answer riskier than the passenger's current style keeps the current one
 ESCALATE_CONFIDENCE = 0.6
+#: cue counts (:data:`lcpersona.interpret.model.features.CUE_NAMES`) that are a sign of restraint
+RESTRAINT_CUES = ("manoeuvre_only", "spare", "not_overtake", "below_limit")
+#: cue counts that are a sign of pace
+PACE_CUES = ("fast", "not_slow", "too_slow", "not_spare")
 
 
 def expected_cost(p: npt.ArrayLike, classes: Sequence[str] = _CLASSES) -> npt.NDArray[np.float64]:
@@ -51,10 +66,22 @@ def expected_cost(p: npt.ArrayLike, classes: Sequence[str] = _CLASSES) -> npt.ND
     return np.asarray(np.asarray(p, dtype=float) @ cost, dtype=np.float64)
 
 
-def decide(p: npt.ArrayLike, classes: Sequence[str] = _CLASSES, *, current: str | None = None) -> str:
-    """The style of least expected cost; with ``current``, never a riskier one on an uncertain answer."""
+def without_pace(cues: Mapping[str, float]) -> bool:
+    """Whether a command's cue counts (by name) hold a sign of restraint and none of pace (module
+    docstring)."""
+    return any(cues[n] > 0 for n in RESTRAINT_CUES) and not any(cues[n] > 0 for n in PACE_CUES)
+
+
+def decide(
+    p: npt.ArrayLike, classes: Sequence[str] = _CLASSES, *, current: str | None = None, pace: bool = True
+) -> str:
+    """The style of least expected cost; with ``current``, never a riskier one on an uncertain answer;
+    with ``pace=False`` (:func:`without_pace`), never aggressive."""
     probs = np.asarray(p, dtype=float)
-    style = classes[int(np.argmin(expected_cost(probs, classes)))]
+    cost = expected_cost(probs, classes)
+    if not pace:
+        cost[list(classes).index("aggressive")] = np.inf
+    style = classes[int(np.argmin(cost))]
     riskier = current is not None and RISK_ORDER.index(style) > RISK_ORDER.index(current)
     if riskier and float(probs[list(classes).index(style)]) < ESCALATE_CONFIDENCE:
         return str(current)
