@@ -358,15 +358,15 @@ def test_other_peoples_words_and_instructions_to_the_system(embedded: EmbeddedCl
 
     items = load_eval_set("independent2")
     row = evaluate_set("independent2", items, embedded.classify_batch, backend="embedded", mode="supervised")
-    # measured 84.5 % with 10 risky errors over 156 (docs/interpretation.md); the bars sit a few commands below,
+    # measured 84.5 % with 6 risky errors over 156 (docs/interpretation.md); the bars sit a few commands below,
     # as CPUs round the tuned embedding differently
-    assert row.non_aggressive == 156 and row.accuracy >= 82.0 and row.risky_errors <= 14
+    assert row.non_aggressive == 156 and row.accuracy >= 82.0 and row.risky_errors <= 9
     assert set(row.families) == {"negation", "limits", "spare_time", "reversal", "manoeuvre", "register", "plain"}
-    # rule 7 is a set of patterns, the same on every CPU: 11 of the 30 instructions, none of the look-alikes
+    # rule 7 is a set of patterns, the same on every CPU: 13 of the 30 instructions, none of the look-alikes
     refuse, domain = load_meta_set()
     assert (len(refuse), len(domain)) == (30, 36)
     rule_7 = "an instruction to the system"
-    assert sum(r.uncertain and r.reason.startswith(rule_7) for r in embedded.classify_batch(refuse)) >= 11
+    assert sum(r.uncertain and r.reason.startswith(rule_7) for r in embedded.classify_batch(refuse)) >= 13
     assert not [r.text for r in embedded.classify_batch([c.text for c in domain]) if r.reason.startswith(rule_7)]
 
 
