@@ -243,13 +243,17 @@ class EmbeddedClassifier:
         self._heads = cached_heads("embedded_heads", key, fit, cache_dir)
         self.classes = self._heads.classes
 
-    def probabilities(self, texts: Sequence[str], vectors: np.ndarray | None = None) -> np.ndarray:
+    def probabilities(
+        self, texts: Sequence[str], vectors: np.ndarray | None = None, cues: np.ndarray | None = None
+    ) -> np.ndarray:
         """(n, 3) class probabilities in ``self.classes`` order, calibrated: temperature-scaled with
-        the temperature of the grouped cross-validation (:mod:`lcpersona.interpret.model.calibration`)."""
+        the temperature of the grouped cross-validation (:mod:`lcpersona.interpret.model.calibration`).
+        ``cues``: the texts' :func:`cue_features`, where the caller has them."""
         from lcpersona.interpret.model.calibration import temperature_scale
 
         vec = self.embedder.encode(texts) if vectors is None else vectors
-        raw = self._heads.predict_proba(texts, vec, extra=CUE_WEIGHT * cue_features(texts))
+        counts = cue_features(texts) if cues is None else cues
+        raw = self._heads.predict_proba(texts, vec, extra=CUE_WEIGHT * counts)
         return temperature_scale(raw, self._heads.temperature)
 
     def classify(self, text: str) -> Interpretation:
@@ -290,12 +294,12 @@ class EmbeddedClassifier:
         clauses = [standing_request(t) for t in texts]
         scored = [c.standing for c in clauses]
         vec = self.embedder.encode(scored)
-        probs = self.probabilities(scored, vec)
+        cues = cue_features(scored)  # the heads' inputs and the pace rule's signs
+        probs = self.probabilities(scored, vec, cues)
         scores, ids = self.index.search(vec, self.k)
         reasons = [check_text(t) for t in texts]
         domain = self._domain_reasons(scored, vec, scores[:, 0], reasons)
         per = (time.perf_counter() - t0) * 1e3 / max(len(texts), 1)
-        cues = cue_features(scored)
         out = []
         for row, text in enumerate(texts):
             p = probs[row]
