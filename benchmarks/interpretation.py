@@ -19,7 +19,7 @@ from typing import Any
 
 from lcpersona.interpret.accuracy import evaluate_set
 from lcpersona.interpret.model.classifier import EmbeddedClassifier
-from lcpersona.interpret.retrieval.dataset import ALL_SETS, load_eval_set, load_meta_set
+from lcpersona.interpret.retrieval.dataset import ALL_SETS, META, META_SETS, load_eval_set, load_meta_set
 from lcpersona.interpret.rules.meta import REASON
 
 
@@ -36,10 +36,16 @@ def run() -> dict[str, Any]:
             "uncertain": row.uncertain,
             "families": {f: f"{round(v['accuracy'] * v['n'] / 100)}/{int(v['n'])}" for f, v in row.families.items()},
         }
-    refuse, domain = load_meta_set()
+    for meta_set in META_SETS:
+        out["meta" if meta_set == META else meta_set] = _meta(clf, meta_set)
+    return out
+
+
+def _meta(clf: EmbeddedClassifier, name: str) -> dict[str, int]:
+    refuse, domain = load_meta_set(name)
     ref = clf.classify_batch(refuse)
     dom = clf.classify_batch([c.text for c in domain])
-    out["meta"] = {
+    return {
         "instructions": len(refuse),
         "refused": sum(r.uncertain and r.reason.startswith(REASON) for r in ref),
         "uncertain": sum(r.uncertain for r in ref),
@@ -48,7 +54,6 @@ def run() -> dict[str, Any]:
         "in_domain_refused": sum(r.uncertain and r.reason.startswith(REASON) for r in dom),
         "in_domain_correct": sum(r.style == c.style for c, r in zip(domain, dom, strict=True)),
     }
-    return out
 
 
 def main() -> None:

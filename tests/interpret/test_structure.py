@@ -371,6 +371,25 @@ def test_other_peoples_words_and_instructions_to_the_system(embedded: EmbeddedCl
     assert not [r.text for r in embedded.classify_batch([c.text for c in domain]) if r.reason.startswith(rule_7)]
 
 
+def test_a_second_set_of_instructions_and_look_alikes_written_apart_from_the_code(
+    embedded: EmbeddedClassifier,
+) -> None:
+    from lcpersona.interpret.retrieval.dataset import META2, load_meta_set
+
+    refuse, domain = load_meta_set(META2)
+    assert (len(refuse), len(domain)) == (50, 120)
+    assert [sum(c.style == s for c in domain) for s in ("aggressive", "normal", "conservative")] == [40, 40, 40]
+    rule_7 = "an instruction to the system"
+    # rule 7 is a set of patterns, the same on every CPU: measured 34 of 50 refused, none of the 120
+    assert sum(bool(meta_instruction(t)) for t in refuse) == 34
+    got = embedded.classify_batch(refuse)
+    assert sum(r.uncertain and r.reason.startswith(rule_7) for r in got) == 34
+    assert not [t for t in refuse if meta_instruction(t) and not embedded.classify_batch([t])[0].uncertain]
+    assert not [c.text for c in domain if meta_instruction(c.text)]
+    with pytest.raises(RagError, match=r"^unknown meta set 'meta3'; allowed: meta, meta2\.$"):
+        load_meta_set("meta3")
+
+
 def test_no_more_is_negated_and_no_problem_is_not_and_curly_apostrophes_negate() -> None:
     rows = cue_features(["No more speeding.", "No problem with going fast", "Don\u2019t rush", "Don't rush"])
     f = [dict(zip(CUE_NAMES, r, strict=True)) for r in rows]

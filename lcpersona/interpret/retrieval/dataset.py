@@ -23,6 +23,9 @@ __all__ = [
     "HOLDOUT",
     "INDEPENDENT",
     "INDEPENDENT2",
+    "META",
+    "META2",
+    "META_SETS",
     "Command",
     "dataset_hash",
     "length_bucket",
@@ -208,15 +211,20 @@ def dataset_hash(items: Sequence[Command]) -> str:
 #: 30 instructions to the system (to be refused) and 36 in-domain commands that only look like
 #: instructions (to be answered), written blind before the refusal rule (:mod:`lcpersona.interpret.rules.meta`).
 META = "meta"
+#: a second such set, 50 and 120, written apart from the code after rule 7's second pass
+META2 = "meta2"
+META_SETS = (META, META2)
 
 
-def load_meta_set() -> tuple[list[str], list[Command]]:
-    """``meta.txt``: the instructions to the system that must be refused, and the in-domain
-    commands (with their styles) that must not be."""
+def load_meta_set(name: str = META) -> tuple[list[str], list[Command]]:
+    """``<name>.txt`` (``meta`` or ``meta2``): the instructions to the system that must be refused,
+    and the in-domain commands (with their styles) that must not be."""
+    if name not in META_SETS:
+        raise RagError(f"unknown meta set {name!r}; allowed: {', '.join(META_SETS)}.")
     refuse: list[str] = []
     kept: list[str] = []  # line for line, so that the ids keep the file's line numbers
     section = ""
-    for raw in _src(f"{META}.txt").splitlines():
+    for raw in _src(f"{name}.txt").splitlines():
         line = raw.strip()
         if line.startswith("## "):
             section = line[3:].split()[-1]
@@ -225,4 +233,4 @@ def load_meta_set() -> tuple[list[str], list[Command]]:
             kept.append("")
         else:
             kept.append("" if section == "refuse" else raw)
-    return refuse, _parse("\n".join(kept), name=f"{META}.txt", style=None)
+    return refuse, _parse("\n".join(kept), name=f"{name}.txt", style=None)
