@@ -20,8 +20,8 @@ import numpy as np
 
 from lcpersona.errors import RagError
 from lcpersona.intensity import LEVEL_INTENSITY
-from lcpersona.interpret.model.decision import ESCALATE_CONFIDENCE, decide
-from lcpersona.interpret.model.features import cue_features
+from lcpersona.interpret.model.decision import ESCALATE_CONFIDENCE, decide, without_pace
+from lcpersona.interpret.model.features import CUE_NAMES, cue_features
 from lcpersona.interpret.model.heads import (
     C_EMBED,
     C_TFIDF,
@@ -243,13 +243,17 @@ class EmbeddedClassifier:
         self._heads = cached_heads("embedded_heads", key, fit, cache_dir)
         self.classes = self._heads.classes
 
-    def probabilities(self, texts: Sequence[str], vectors: np.ndarray | None = None) -> np.ndarray:
+    def probabilities(
+        self, texts: Sequence[str], vectors: np.ndarray | None = None, cues: np.ndarray | None = None
+    ) -> np.ndarray:
         """(n, 3) class probabilities in ``self.classes`` order, calibrated: temperature-scaled with
-        the temperature of the grouped cross-validation (:mod:`lcpersona.interpret.model.calibration`)."""
+        the temperature of the grouped cross-validation (:mod:`lcpersona.interpret.model.calibration`).
+        ``cues``: the texts' :func:`cue_features`, where the caller has them."""
         from lcpersona.interpret.model.calibration import temperature_scale
 
         vec = self.embedder.encode(texts) if vectors is None else vectors
-        raw = self._heads.predict_proba(texts, vec, extra=CUE_WEIGHT * cue_features(texts))
+        counts = cue_features(texts) if cues is None else cues
+        raw = self._heads.predict_proba(texts, vec, extra=CUE_WEIGHT * counts)
         return temperature_scale(raw, self._heads.temperature)
 
     def classify(self, text: str) -> Interpretation:
@@ -290,7 +294,8 @@ class EmbeddedClassifier:
         clauses = [standing_request(t) for t in texts]
         scored = [c.standing for c in clauses]
         vec = self.embedder.encode(scored)
-        probs = self.probabilities(scored, vec)
+        cues = cue_features(scored)  # the heads' inputs and the pace rule's signs
+        probs = self.probabilities(scored, vec, cues)
         scores, ids = self.index.search(vec, self.k)
         reasons = [check_text(t) for t in texts]
         domain = self._domain_reasons(scored, vec, scores[:, 0], reasons)
@@ -298,10 +303,11 @@ class EmbeddedClassifier:
         out = []
         for row, text in enumerate(texts):
             p = probs[row]
-            style = decide(p, self.classes)
+            pace = not without_pace(dict(zip(CUE_NAMES, cues[row], strict=True)))
+            style = decide(p, self.classes, pace=pace)
             hits = [(self.items[int(i)], float(s)) for s, i in zip(scores[row], ids[row], strict=True) if i >= 0]
             reason = reasons[row] or domain[row]
-            if not reason and current is not None and decide(p, self.classes, current=current) != style:
+            if not reason and current is not None and decide(p, self.classes, current=current, pace=pace) != style:
                 # an unsure answer riskier than the passenger's current style: nothing changes (a "keep"
                 # turn), rather than the current style at an intensity the wording meant for another
                 sure = float(p[list(self.classes).index(style)])
@@ -328,6 +334,9 @@ class EmbeddedClassifier:
                 else "no examples retrieved"
             )
             rev = clauses[row].reason
+            notes = [rev] if rev else []
+            if not pace and decide(p, self.classes) == "aggressive":
+                notes.append("no request for pace, only signs of restraint: not aggressive")
             out.append(
                 Interpretation(
                     text=text,
@@ -335,7 +344,7 @@ class EmbeddedClassifier:
                     level=level_of(x),
                     intensity=x,
                     confidence=float(p[self.classes.index(style)]),
-                    rationale=(f"{rev}; " if rev else "") + f"{len(same)} of {len(hits)} {why}",
+                    rationale="".join(f"{n}; " for n in notes) + f"{len(same)} of {len(hits)} {why}",
                     backend=self.backend_id,
                     retrieved=tuple((h[0].text, h[0].style, h[0].level, h[1]) for h in hits),
                     latency_ms=per,
