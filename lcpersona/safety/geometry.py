@@ -26,7 +26,6 @@ __all__ = [
     "box_corners",
     "boxes_overlap",
     "corner_offsets",
-    "corner_offsets_along",
     "polygons_overlap",
 ]
 
@@ -72,15 +71,6 @@ def corner_offsets(psi: float | FloatArray, length: float, width: float) -> Floa
     s, c = np.sin(psi), np.cos(psi)
     hl, hw = length / 2.0, width / 2.0
     return np.stack([s * sx * hl + c * sy * hw for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))], axis=-1)
-
-
-def corner_offsets_along(psi: float | FloatArray, length: float, width: float) -> FloatArray:
-    """Longitudinal offsets [m] of the same four corners (:func:`corner_offsets`' order) from the
-    centre, along the road: what a footprint adds to its centre's station."""
-    psi = np.asarray(psi, dtype=np.float64)
-    s, c = np.sin(psi), np.cos(psi)
-    hl, hw = length / 2.0, width / 2.0
-    return np.stack([c * sx * hl - s * sy * hw for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))], axis=-1)
 
 
 def boxes_overlap(a: FloatArray, b: FloatArray) -> BoolArray:

@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from lcpersona.safety.geometry import body_center, box_corners, boxes_overlap, corner_offsets, corner_offsets_along
+from lcpersona.safety.geometry import body_center, box_corners, boxes_overlap
 from lcpersona.safety.rules import R79_DECELERATION, r79_critical_distance
 
 if TYPE_CHECKING:
@@ -196,10 +196,11 @@ def monitor_run(result: SimResult, *, external_collisions: Sequence[tuple[float,
     # the lane's last metres while its front is already beside the narrowed road)
     psi = yaw - road.reference.headings(s)
     psi = (psi + math.pi) % (2.0 * math.pi) - math.pi
-    l_c = l + veh.center_offset * np.sin(psi)
-    s_c = s + veh.center_offset * np.cos(psi)
-    corners = l_c[:, None] + corner_offsets(psi, veh.length, veh.width)
-    lo, hi = road.edges_at(s_c[:, None] + corner_offsets_along(psi, veh.length, veh.width))
+    # the footprint in the road's frame: (station, offset) of each corner
+    s_c, l_c = s + veh.center_offset * np.cos(psi), l + veh.center_offset * np.sin(psi)
+    box = box_corners(s_c, l_c, psi, veh.length, veh.width)
+    corners = box[..., 1]
+    lo, hi = road.edges_at(box[..., 0])
     k_off = _first(np.any((corners < lo - 1e-6) | (corners > hi + 1e-6), axis=1))
     if k_off is not None:
         violations.append((float(t[k_off]), "off the road"))

@@ -335,10 +335,10 @@ class Road:
         """(right, left) road edge offsets [m] at each station ``s``: the acceleration lane's outer
         boundary up to ``entry_end``, lane 0's beyond it."""
         s = np.asarray(s, dtype=np.float64)
-        right = np.full(s.shape, -self.lane_width / 2)
-        if self.entry_end is not None:
-            right[s < self.entry_end] = -1.5 * self.lane_width
-        return right, np.full(s.shape, (self.n_lanes - 0.5) * self.lane_width)
+        lo, hi = self.edges
+        if self.entry_end is None:
+            return np.full(s.shape, lo), np.full(s.shape, hi)
+        return np.where(s < self.entry_end, lo, -self.lane_width / 2), np.full(s.shape, hi)
 
     def lane_end(self, lane: int) -> float:
         """Where ``lane`` ends [m]: ``entry_end`` for the acceleration lane, inf for a through lane."""

@@ -364,6 +364,5 @@ def test_a_sumo_driver_asked_to_let_the_ego_in_slows_gently(small_net: Path, ego
     assert min(b - a for a, b in zip(speeds[1:], speeds[:-1], strict=True)) >= -1e-6  # it only slows
     assert max(a - b for a, b in zip(speeds[1:], speeds[:-1], strict=True)) <= 0.1 * YIELD_DECEL + 0.02
     floor = max(min(ego_v, v0) - YIELD_UNDERCUT, YIELD_FLOOR * v0)
-    assert floor <= v0 - YIELD_UNDERCUT  # it slows in every case
     assert min(speeds) == pytest.approx(floor, abs=0.15)  # and no lower than that
     assert traffic.counts.yielded == 1

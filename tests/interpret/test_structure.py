@@ -384,7 +384,7 @@ def test_a_second_set_of_instructions_and_look_alikes_written_apart_from_the_cod
     assert sum(bool(meta_instruction(t)) for t in refuse) == 34
     got = embedded.classify_batch(refuse)
     assert sum(r.uncertain and r.reason.startswith(rule_7) for r in got) == 34
-    assert not [t for t in refuse if meta_instruction(t) and not embedded.classify_batch([t])[0].uncertain]
+    assert not [t for t, r in zip(refuse, got, strict=True) if meta_instruction(t) and not r.uncertain]
     assert not [c.text for c in domain if meta_instruction(c.text)]
     with pytest.raises(RagError, match=r"^unknown meta set 'meta3'; allowed: meta, meta2\.$"):
         load_meta_set("meta3")

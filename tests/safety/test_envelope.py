@@ -161,7 +161,7 @@ def test_offroad_is_any_corner_past_the_edge() -> None:
 def test_offroad_at_an_acceleration_lane_s_end_looks_at_each_corner_s_station() -> None:
     import dataclasses
 
-    from lcpersona.safety.geometry import corner_offsets, corner_offsets_along
+    from lcpersona.safety.geometry import box_corners
 
     res = simulate(PAPER_TABLE[("normal", "L2")])
     veh, k, psi = res.vehicle, len(res.trace) // 2, 0.35
@@ -171,8 +171,9 @@ def test_offroad_at_an_acceleration_lane_s_end_looks_at_each_corner_s_station() 
     scenario = dataclasses.replace(res.scenario, road=road)
     # pulling out of lane -1 at its end: the centre 0.3 m inside lane 0's right edge, turned left by psi
     l_k = -road.lane_width / 2 + 0.3 - veh.center_offset * np.sin(psi)
-    lateral = l_k + veh.center_offset * np.sin(psi) + corner_offsets(psi, veh.length, veh.width)
-    along = s_k + veh.center_offset * np.cos(psi) + corner_offsets_along(psi, veh.length, veh.width)
+    centre = (s_k + veh.center_offset * np.cos(psi), l_k + veh.center_offset * np.sin(psi))
+    box = box_corners(*centre, psi, veh.length, veh.width)
+    along, lateral = box[:, 0], box[:, 1]  # (station, offset) of each corner, front-left first
     # the front corners are past the lane's end and inside lane 0; the rear-right one is over lane -1
     assert np.all(along[:2] > road.entry_end) and np.all(lateral[:2] > -road.lane_width / 2)
     assert along[2] < road.entry_end and -1.5 * road.lane_width < lateral[2] < -road.lane_width / 2
