@@ -308,7 +308,7 @@ def accuracy(
         str, O(help="Comma-separated; auto: zero-shot,retrieval,supervised (embedded) or zero-shot,rag (LLM).")
     ] = "auto",
     sets: Annotated[
-        str, O(help="Comma-separated: explicit,mixed,implicit,holdout,independent,independent2.")
+        str, O(help="Comma-separated: explicit,mixed,implicit,holdout,independent,independent2,independent3.")
     ] = "explicit,mixed,implicit",
     limit: Annotated[int | None, O(min=1, help="Only the first N commands of each set.")] = None,
     out: Annotated[str, O(help="Folder for eval.csv and the confusion matrices.")] = "eval-out",

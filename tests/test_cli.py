@@ -136,5 +136,5 @@ def test_eval_is_a_hidden_alias_of_accuracy(tmp_path: Path) -> None:
     for name in ("accuracy", "eval"):
         res = runner.invoke(app, [name, "--sets", ",", "--out", str(tmp_path / name)])
         assert res.exit_code == 2 and res.output == "Error: --sets ',' names no set; allowed: " + (
-            "explicit, mixed, implicit, holdout, independent, independent2.\n"
+            "explicit, mixed, implicit, holdout, independent, independent2, independent3.\n"
         )

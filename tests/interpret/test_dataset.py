@@ -83,6 +83,6 @@ def test_hash_and_bad_set() -> None:
     items = load_rag_dataset()
     assert dataset_hash(items) == dataset_hash(list(items))
     assert dataset_hash(items) != dataset_hash(items[:-1])
-    allowed = "explicit, mixed, implicit, holdout, independent, independent2."
+    allowed = "explicit, mixed, implicit, holdout, independent, independent2, independent3."
     with pytest.raises(RagError, match=f"Unknown evaluation set 'hard'; allowed: {allowed}"):
         load_eval_set("hard")

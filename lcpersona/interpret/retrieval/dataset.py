@@ -23,6 +23,7 @@ __all__ = [
     "HOLDOUT",
     "INDEPENDENT",
     "INDEPENDENT2",
+    "INDEPENDENT3",
     "META",
     "META2",
     "META_SETS",
@@ -44,8 +45,10 @@ INDEPENDENT = "independent"
 #: 219 commands in seven families (negation, limits, spare_time, reversal, manoeuvre, register,
 #: plain), written blind before the structure layer and never trained or tuned on.
 INDEPENDENT2 = "independent2"
+#: a third, written blind in the third round before the third pass was scored (219 commands, 7 families)
+INDEPENDENT3 = "independent3"
 #: every set ``load_eval_set`` knows
-ALL_SETS: tuple[str, ...] = ("explicit", "mixed", "implicit", HOLDOUT, INDEPENDENT, INDEPENDENT2)
+ALL_SETS: tuple[str, ...] = ("explicit", "mixed", "implicit", HOLDOUT, INDEPENDENT, INDEPENDENT2, INDEPENDENT3)
 _DIFFICULTY = {"e": "easy", "m": "medium", "h": "hard"}
 
 
@@ -188,9 +191,9 @@ def load_rag_dataset(extra: Iterable[str | Path] = (), *, templates: bool = True
 
 def load_eval_set(name: str) -> list[Command]:
     """One of the evaluation sets: "explicit", "mixed" or "implicit" (80 commands each),
-    "holdout" (59 blind commands), "independent" (72 in other voices) or "independent2" (219 in
-    seven families, :data:`INDEPENDENT2`)."""
-    if name in (HOLDOUT, INDEPENDENT, INDEPENDENT2):
+    "holdout" (59 blind commands), "independent" (72 in other voices) or "independent2" / "independent3"
+    (219 each in seven families, :data:`INDEPENDENT2`, :data:`INDEPENDENT3`)."""
+    if name in (HOLDOUT, INDEPENDENT, INDEPENDENT2, INDEPENDENT3):
         return _parse(_src(f"{name}.txt"), name=f"{name}.txt", style=None)
     if name not in EVAL_SETS:
         raise RagError(f"Unknown evaluation set {name!r}; allowed: {', '.join(ALL_SETS)}.")
