@@ -45,6 +45,7 @@ __all__ = [
     "R157_LATE_DELAY",
     "R157_TRACKED_FOR",
     "RSS",
+    "STATIC_SPEED",
     "Admission",
     "RssParams",
     "admit",
@@ -57,6 +58,11 @@ __all__ = [
 #: Apollo's clear-to-change floor and its time factor on the closing speed [m], [s].
 APOLLO_MIN_GAP = 10.0
 APOLLO_TIME_FACTOR = 3.0
+#: Apollo's ``static_obstacle_speed_threshold`` [m/s]: a vehicle no faster is static, and Apollo's
+#: clear-to-change test skips it (static obstacles are the path bounds' concern). lcpersona skips only a
+#: static vehicle *behind* (it cannot close the gap; R157's driver model still asks for its standstill
+#: gap): a static one ahead keeps Apollo's 10 m, since RSS asks almost nothing of it at low speed.
+STATIC_SPEED = 0.5
 #: UN R79 para. 5.6.4.7: deceleration of the approaching vehicle [m/s^2], the time after the start of the
 #: manoeuvre at which it starts braking [s], and the gap it keeps afterwards, in the ego's travel time [s].
 R79_DECELERATION = 3.0
@@ -209,7 +215,8 @@ def admit(
             consider("rss", gap - rss_distance(ego_v, o.v, rss), o.name)
         else:
             gap = ego_s - o.s - half
-            consider("apollo", gap - max(APOLLO_MIN_GAP, APOLLO_TIME_FACTOR * (o.v - ego_v)), o.name)
+            if o.v > STATIC_SPEED:  # Apollo's clear-to-change test skips a static obstacle
+                consider("apollo", gap - max(APOLLO_MIN_GAP, APOLLO_TIME_FACTOR * (o.v - ego_v)), o.name)
             if elapsed == 0.0:  # the driver the ego cuts in front of (at admission; once under way,
                 # the kinematic rules below judge whether the follower copes)
                 consider("r157", gap - model_gap(o.v, ego_v), o.name)

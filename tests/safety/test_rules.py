@@ -8,6 +8,7 @@ import math
 import pytest
 
 from lcpersona.safety.rules import (
+    APOLLO_MIN_GAP,
     APOLLO_ONLY,
     FOLLOWER_MODEL,
     RssParams,
@@ -90,3 +91,20 @@ def test_rss_ahead_and_a_vehicle_moving_into_the_lane_count() -> None:
     merging = snap("m", 8.0, 7.5, v, dl=-1.0)  # in lane 2, moving into lane 1 beside the ego
     assert admit(0.0, v, EGO_LEN, [merging], 1.875, 5.625, rules=APOLLO_ONLY).ok  # Apollo sees lane 2
     assert not admit(0.0, v, EGO_LEN, [merging], 1.875, 5.625).ok
+
+
+def test_a_standing_car_behind_is_skipped_by_apollo_s_test_as_in_apollo() -> None:
+    """Apollo's clear-to-change test skips static obstacles (speed <= 0.5 m/s): a driver who has
+    stopped 6 m behind a car standing at its lane's end to let it in no longer holds it up; R157's
+    driver model still asks for its standstill gap, and the same car creeping at 1 m/s is refused."""
+    half = (4.8 + EGO_LEN) / 2
+    stopped = snap("r", -(6.0 + half), 3.75, 0.0)
+    assert admit(0.0, 0.0, EGO_LEN, [stopped], 1.875, 5.625).ok
+    creeping = snap("r", -(6.0 + half), 3.75, 1.0)
+    verdict = admit(0.0, 0.0, EGO_LEN, [creeping], 1.875, 5.625)
+    assert not verdict.ok and verdict.rule == "apollo" and verdict.margin == pytest.approx(6.0 - APOLLO_MIN_GAP)
+    close = snap("r", -(1.0 + half), 3.75, 0.0)  # 1 m: inside the driver model's 2.5 m standstill gap
+    verdict = admit(0.0, 0.0, EGO_LEN, [close], 1.875, 5.625)
+    assert not verdict.ok and verdict.rule == "r157"
+    ahead = snap("f", 6.0 + half, 3.75, 0.0)  # a standing car ahead still needs Apollo's 10 m
+    assert admit(0.0, 0.0, EGO_LEN, [ahead], 1.875, 5.625).rule == "apollo"
