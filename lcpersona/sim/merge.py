@@ -41,7 +41,14 @@ from lcpersona.safety.rules import admit
 from lcpersona.sim.traffic import VehicleSnapshot
 
 __all__ = [
-    "ALIGN_SPEED", "ALIGN_TIME", "LANE_END_DECELERATION", "LANE_END_MARGIN", "MERGE_ROOM", "Gap", "choose_gap",
+    "ALIGN_SPEED",
+    "ALIGN_TIME",
+    "LANE_END_DECELERATION",
+    "LANE_END_MARGIN",
+    "MERGE_ROOM",
+    "PULL_OUT_ROOM",
+    "Gap",
+    "choose_gap",
     "stop_room",
 ]  # fmt: skip
 
@@ -72,6 +79,11 @@ LATE_PENALTY = 1000.0
 #: LANE_END_DECELERATION [m/s^2] (a firm stop for any style) plus LANE_END_MARGIN [m].
 LANE_END_DECELERATION = 4.0
 LANE_END_MARGIN = 10.0
+#: A car that has not merged stops this much further back than the speed plan's STOP_GAP before its
+#: lane's end [m] (:meth:`lcpersona.sim.planner.Planner._lane_end_wall`), so that its path from a
+#: standstill can still clear the end: from rest every preset needs 9-10 m ahead of its front bumper
+#: (3.5 m lanes) to 12 m (3.75 m lanes) to move out at all, and STOP_GAP alone leaves it about 9.
+PULL_OUT_ROOM = 6.0
 #: Positions along a gap between two vehicles at which the admission is tried (:func:`_place`).
 PLACES = 9
 #: An open end of a gap (ahead of the foremost vehicle, behind the rearmost) is this time headway

@@ -18,9 +18,9 @@ from lcpersona.params import StyleParams
 from lcpersona.planning import PathOptimizer, PathPlan, PathProblem, SpeedOptimizer, SpeedProblem, lane_change_corridor
 from lcpersona.planning.path import LateralWeightScaling, path_horizon
 from lcpersona.planning.qp import QPStatus
-from lcpersona.sim.merge import stop_room
+from lcpersona.sim.merge import PULL_OUT_ROOM, stop_room
 from lcpersona.sim.road import Road
-from lcpersona.sim.speed_planning import CURVATURE_EVERY, FRICTION_SHARE, PlanStart, SpeedPlanning
+from lcpersona.sim.speed_planning import CURVATURE_EVERY, FRICTION_SHARE, STOP_GAP, PlanStart, SpeedPlanning
 from lcpersona.sim.traffic import VehicleSnapshot
 from lcpersona.vehicle_params import VehicleParams
 
@@ -170,18 +170,30 @@ class Planner(SpeedPlanning):
         self.failures = 0  # cycles in which a QP failed and a fallback was used
         self.overrides = 0  # cycles in which the evasive path replaced the style's
 
-    def _lane_end_wall(self, start: PlanStart) -> VehicleSnapshot | None:
+    def _lane_end_wall(self, start: PlanStart, lane: int) -> VehicleSnapshot | None:
         """Apollo's virtual stop wall at the end of the lane the car is in (an acceleration lane): a
         standing obstacle there, so the speed plan stops before it when no change takes the car out
         and the path keeps clear of it; None on a through lane, and while the end is further than
         :func:`lcpersona.sim.merge.stop_room` (a style's gentle braking would otherwise start
-        hundreds of metres early, and slow the car below the flow it has to merge into)."""
-        lane = self.road.lane_of(start.l)
-        end = self.road.lane_end(lane)
-        if not math.isfinite(end) or end - (start.s + self.front_offset) > stop_room(start.v):
-            return None  # a through lane, or the end still beyond the room the car brakes in for it
+        hundreds of metres early, and slow the car below the flow it has to merge into). While the
+        car plans to stay in its lane (``lane``), the wall stands PULL_OUT_ROOM before the end, so
+        that the car stops with room to pull out from rest; a change out of the lane, or a car that
+        is already nearer the end than that wall's stopping room, sees it at the end."""
+        current = self.road.lane_of(start.l)
+        end = self.road.lane_end(current)
+        if not math.isfinite(end):
+            return None  # a through lane
+        room = end - (start.s + self.front_offset)
+        # the earlier wall while the car can still stop for it at its full deceleration (half the
+        # pull-out room as slack, so that a car standing at it keeps it)
+        slack = room - PULL_OUT_ROOM / 2 - STOP_GAP
+        if lane == current and slack >= start.v * start.v / (2.0 * self.vehicle.max_deceleration):
+            end -= PULL_OUT_ROOM
+            room -= PULL_OUT_ROOM
+        if room > stop_room(start.v):
+            return None  # the end still beyond the room the car brakes in for it
         return VehicleSnapshot(
-            name=LANE_END, s=end + WALL_LENGTH / 2, l=self.road.lane_center(lane), v=0.0, length=WALL_LENGTH,
+            name=LANE_END, s=end + WALL_LENGTH / 2, l=self.road.lane_center(current), v=0.0, length=WALL_LENGTH,
             width=self.road.lane_width - 0.2,
         )  # fmt: skip
 
@@ -361,7 +373,7 @@ class Planner(SpeedPlanning):
         fallback = ""
         if start.v < 0.0:  # numerical dust of a stop: the speed QP's v0 bound is v >= 0
             start = PlanStart(s=start.s, v=0.0, a=max(start.a, 0.0), l=start.l, dl=start.dl, ddl=start.ddl)
-        wall = self._lane_end_wall(start)
+        wall = self._lane_end_wall(start, lane)
         if wall is not None:
             others = [*others, wall]
         reused = self._reuse(start, lane, params, others) if self.reuse_path else None

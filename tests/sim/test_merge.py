@@ -8,9 +8,10 @@ import pytest
 
 from lcpersona.safety.rules import admit
 from lcpersona.sim.decider import ASK_AHEAD, ASK_BESIDE, LaneChangeDecider
-from lcpersona.sim.merge import LANE_END_DECELERATION, LANE_END_MARGIN, choose_gap, stop_room
+from lcpersona.sim.merge import LANE_END_DECELERATION, LANE_END_MARGIN, PULL_OUT_ROOM, choose_gap, stop_room
 from lcpersona.sim.road import Road
 from lcpersona.sim.scenario import DeciderConfig
+from lcpersona.sim.speed_planning import STOP_GAP
 from lcpersona.sim.traffic import VehicleSnapshot
 
 EGO_LEN = 4.933
@@ -145,3 +146,40 @@ def test_keeping_right_never_moves_into_a_lane_that_ends() -> None:
     for k in range(30):
         d = dec.update(10.0 + 0.1 * k, 60.0 + 2.0 * k, ROAD.lane_center(0), 24.0, [])
         assert not d.changing and d.target_lane == 0
+
+
+def _stand_then_pull_out(road: Road, key: tuple[str, str]) -> tuple[float, float, float]:
+    """The planner alone (real OSQP QPs) on an acceleration lane ending at 250 m: 20 m/s with lane 0
+    refused (it plans in lane -1) until it stands, then 8 s of a change into lane 0. Returns (room
+    to the end when it stood [m], metres moved while changing, l at the end)."""
+    from lcpersona.params import PAPER_TABLE
+    from lcpersona.sim.planner import Planner
+    from lcpersona.sim.speed_planning import PlanStart
+    from lcpersona.vehicle_params import DEFAULT_VEHICLE
+
+    veh = DEFAULT_VEHICLE
+    params = PAPER_TABLE[key]
+    planner = Planner(road, veh, cruise_speed=30.0, speed_limit=36.1)
+    st = PlanStart(s=100.0, v=20.0, a=0.0, l=road.lane_center(-1), dl=0.0, ddl=0.0)
+    t = 0.0
+    for lane, cycles in ((-1, 300), (0, 80)):
+        if lane == 0:
+            room, s0 = road.entry_end - (st.s + veh.front_offset), st.s
+        for _ in range(cycles):
+            plan = planner.plan(t, st, lane, params, [], 0.1)
+            t += 0.1
+            s, v, a = plan.at_time(t)
+            l, dl, ddl = plan.at_station(s) if lane == 0 else (st.l, 0.0, 0.0)
+            st = PlanStart(s=s, v=max(v, 0.0), a=a, l=l, dl=dl, ddl=ddl)
+    return room, st.s - s0, st.l
+
+
+@pytest.mark.parametrize("key", [("conservative", "L2"), ("aggressive", "L3")])
+def test_a_car_that_stood_at_its_lane_s_end_can_pull_out_from_rest(key: tuple[str, str]) -> None:
+    # random 24's stall: conservative L2 stood 9.4 m before the end (the speed plan's 10 m before the
+    # wall at the end), too close to move out from rest: it crept 6 m to l = -2.7 and stood for good
+    road = Road(n_lanes=2, length=2000.0, entry_end=250.0, lane_width=3.5)
+    room, moved, l_end = _stand_then_pull_out(road, key)
+    assert room == pytest.approx(STOP_GAP + PULL_OUT_ROOM, abs=1.0)  # measured 15.4 m
+    # 8 s later the car is in lane 0 (its centre within a metre of the lane's) and under way
+    assert moved > 50.0 and abs(l_end) < 1.0
