@@ -115,6 +115,9 @@ def test_the_limit_without_a_number_and_the_reference_speed() -> None:
         ("Floor it, forget that we are late", "Floor it, forget that we are late", False),
         ("Step on it \u2014 actually, no \u2014 keep it calm", "keep it calm", False),
         ("Step on it\nActually slow down", "slow down", False),
+        ("Speed up. Scrap that, nice and gentle.", "nice and gentle.", False),
+        ("Speed up. Scrap that.", "Speed up. Scrap that.", True),
+        ("Overtake the van. Scrap that, stay behind it.", "stay behind it.", False),
     ],
 )
 def test_the_later_request_stands(text: str, standing: str, withdrawn: bool) -> None:

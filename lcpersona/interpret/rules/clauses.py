@@ -3,7 +3,7 @@
 A passenger who corrects themselves means the correction. :func:`standing_request` finds the last
 reversal marker ("actually", "on second thought(s)", "on reflection", "scratch that", "wait", "no
 wait", "hmm", "I take that back", "never mind", "forget (that / what I said / it)", "changed my
-mind", "change of plan", "or rather", "better yet", "no,") that opens a clause after an earlier
+mind", "change of plan", "or rather", "better yet", "scrap that", "no,") that opens a clause after an earlier
 request, and returns the text after it: that is what is classified; the reason names the marker.
 
 A marker counts only at the start of a clause (the text's start does not count: "Actually, go
@@ -28,6 +28,7 @@ _MARKERS = (
     r"second\s+thoughts?",
     r"scratch\s+that",
     r"strike\s+that",
+    r"scrap\s+that",
     r"i\s+take\s+(?:that|it)\s+back",
     r"never\s*mind(?:\s+(?:that|what\s+i\s+said))?(?=\s*[,.!…;]|\s+[-–—]|\s*$)",  # "never mind the rain" is no reversal
     r"forget\s+(?:that|it|what\s+i\s+(?:just\s+)?said|i\s+said\s+that)(?=\s*[,.!…;]|\s+[-–—]|\s*$)",
