@@ -69,8 +69,9 @@ def test_the_shipped_calibration_belongs_to_the_shipped_classifier(embedded: Emb
     assert cal is not None and cal["key"] == calibration_key(load_rag_dataset())
     tuned, frozen = cal["grouped_cv"], cal["frozen_grouped_cv"]
     assert tuned["grouped_cv_accuracy"] > frozen["grouped_cv_accuracy"]  # fine-tuning per fold helps
-    # the tuned heads are close to calibrated (T about 1; ECE 0.032 before, 0.035 after on the 1633 commands
-    # with the templates, 0.016 / 0.019 on the 982 before them); the temperature minimises the log-loss
+    # the tuned heads are close to calibrated (T about 1; ECE 0.015 before, 0.014 after on the 2473 commands
+    # with the third template pass, 0.032 / 0.035 on 1633 before it, 0.016 / 0.019 on the 982 before the
+    # templates); the temperature minimises the log-loss
     assert tuned["ece_after"] < 0.04 and tuned["ece_before"] < 0.04 and tuned["n"] == len(load_rag_dataset())
     assert 0.9 < cal["temperature"] < 1.2
     assert 0.0 < cal["domain_sure"] < 1.0
