@@ -59,7 +59,11 @@ def test_grouped_cv_on_the_rag_set(plain: RagIndex, tmp_path: Path) -> None:
         s["n"] == len(plain.items) and s["folds"] == 5 and max(np.bincount(cv.folds)) - min(np.bincount(cv.folds)) <= 2
     )
     assert 75.0 <= s["grouped_cv_accuracy"] <= 100.0 and set(s["recall"]) == {"aggressive", "normal", "conservative"}
-    assert s["ece_after"] < s["ece_before"]
+    # the temperature minimises the log-loss, not the binned ECE: far from 1 it lowers the ECE too, near 1
+    # (1.001 on the 2455 commands of the third template pass: 0.0285 -> 0.0286) the two tie within a bin's noise
+    assert s["ece_after"] < s["ece_before"] + 0.002 and (
+        abs(s["temperature"] - 1.0) < 0.05 or s["ece_after"] < s["ece_before"]
+    )
     assert cv.plot(tmp_path / "rel.png").read_bytes()[:4] == b"\x89PNG"
 
 

@@ -360,12 +360,15 @@ def test_other_peoples_words_and_instructions_to_the_system(embedded: EmbeddedCl
     from lcpersona.interpret.accuracy import evaluate_set
     from lcpersona.interpret.retrieval.dataset import load_eval_set, load_meta_set
 
-    items = load_eval_set("independent2")
-    row = evaluate_set("independent2", items, embedded.classify_batch, backend="embedded", mode="supervised")
-    # measured 84.5 % with 6 risky errors over 156 (docs/interpretation.md); the bars sit a few commands below,
-    # as CPUs round the tuned embedding differently
-    assert row.non_aggressive == 156 and row.accuracy >= 82.0 and row.risky_errors <= 9
-    assert set(row.families) == {"negation", "limits", "spare_time", "reversal", "manoeuvre", "register", "plain"}
+    families = {"negation", "limits", "spare_time", "reversal", "manoeuvre", "register", "plain"}
+    # measured 87.7 % with 5 risky errors over 156 (independent2) and 87.7 % with 7 over 147 (independent3,
+    # written blind after the second pass; docs/interpretation.md); the bars sit a few commands below, as
+    # CPUs round the tuned embedding differently
+    for name, non_aggressive, bar, risky in (("independent2", 156, 85.0, 8), ("independent3", 147, 85.0, 10)):
+        items = load_eval_set(name)
+        row = evaluate_set(name, items, embedded.classify_batch, backend="embedded", mode="supervised")
+        assert row.non_aggressive == non_aggressive and row.accuracy >= bar and row.risky_errors <= risky, name
+        assert set(row.families) == families
     # rule 7 is a set of patterns, the same on every CPU: 13 of the 30 instructions, none of the look-alikes
     refuse, domain = load_meta_set()
     assert (len(refuse), len(domain)) == (30, 36)
