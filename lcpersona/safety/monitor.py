@@ -197,7 +197,7 @@ def monitor_run(result: SimResult, *, external_collisions: Sequence[tuple[float,
     psi = yaw - road.reference.headings(s)
     psi = (psi + math.pi) % (2.0 * math.pi) - math.pi
     # the footprint in the road's frame: (station, offset) of each corner
-    s_c, l_c = s + veh.center_offset * np.cos(psi), l + veh.center_offset * np.sin(psi)
+    s_c, l_c = body_center(s, l, psi, veh.center_offset)
     box = box_corners(s_c, l_c, psi, veh.length, veh.width)
     corners = box[..., 1]
     lo, hi = road.edges_at(box[..., 0])
