@@ -37,6 +37,7 @@ from lcpersona.sim.simulation import SimResult
 
 __all__ = [
     "EPS",
+    "HELD_HEADWAY",
     "KPI_NAMES",
     "MAX_CHANGE_TIME",
     "MAX_STABLE_SIDESLIP",
@@ -44,6 +45,7 @@ __all__ = [
     "WINDOWS",
     "LaneChangeEvent",
     "RunReport",
+    "free_speed_at_end",
     "lane_change_events",
     "measure_kpis",
 ]
@@ -55,6 +57,9 @@ MOTION_SPEED = 0.05  # [m/s] the lateral speed under which the "motion" window's
 #: default sweep (10.1 s, docs/dataset.md), so a car that straddles the lane line for longer is
 #: still an incomplete change.
 MAX_CHANGE_TIME = 15.0
+#: A vehicle ahead within this time gap [s] holds the ego to its speed at the end of a run
+#: (:func:`free_speed_at_end`): about the 2-3 s at which the speed plan begins to follow a lead.
+HELD_HEADWAY = 3.0
 WINDOWS = ("centre", "motion")
 #: Sideslip beyond which a run leaves the stable region [rad] (the safety monitor's).
 MAX_STABLE_SIDESLIP = MAX_SIDESLIP
@@ -177,6 +182,29 @@ def _events(
     return events, incomplete, censored
 
 
+def free_speed_at_end(result: SimResult) -> float:
+    """The speed the ego is free to drive when the run ends [m/s]: its cruise speed, or the speed of
+    a slower vehicle ahead in its lane within ``HELD_HEADWAY`` seconds (bumper to bumper, at the
+    ego's final speed) in the last planning snapshot. A run that ends while the ego closes on a
+    slower car before passing it (a stated lower cruise speed makes the shipped weave end so) is
+    held by traffic, not failing to track its speed."""
+    tr = result.trace
+    cruise = float(result.scenario.ego.cruise)
+    if not result.snapshots or tr.empty:
+        return cruise
+    veh = result.vehicle
+    es = float(tr["s"].iloc[-1]) + veh.center_offset
+    el, ev = float(tr["l"].iloc[-1]), float(tr["v"].iloc[-1])
+    free = cruise
+    for o in result.snapshots[-1][1]:
+        if abs(o.l - el) >= (veh.width + o.width) / 2 or o.s < es:
+            continue
+        gap = o.s - es - (o.length + veh.length) / 2
+        if gap <= max(ev, 1.0) * HELD_HEADWAY:
+            free = min(free, max(o.v, 0.0))
+    return free
+
+
 def measure_kpis(
     result: SimResult, *, min_lane_changes: int = 1, eps: float = EPS, censor_end: bool = True
 ) -> RunReport:
@@ -185,7 +213,8 @@ def measure_kpis(
     corner past the road edge), loss of control (beyond the tyre limit |a_y| > mu g, unstable
     sideslip, heading error) and lane changes inside UN R79's critical distance; then planning
     failure (cycles on a fallback plan), no lane change, incomplete lane change, speed-tracking
-    failure, repeated corrections (aborts beyond the ones the scenario forces, ``forced_aborts``).
+    failure (off the plan by over 1 m/s, or ending below 90 % of the speed it is free to drive,
+    :func:`free_speed_at_end`), repeated corrections (aborts beyond the ones the scenario forces, ``forced_aborts``).
     A change the end of the run cut short is censored (module docstring; ``censor_end=False``
     counts it as incomplete, the earlier rule); ``summary["censored"]`` counts them."""
     tr = result.trace
@@ -212,9 +241,11 @@ def measure_kpis(
         reason = f"incomplete lane change ({incomplete} of {len(events) + incomplete})"
     v = tr["v"].to_numpy()
     v_err = np.abs(tr["v_ref"].to_numpy() - v)
-    cruise = result.scenario.ego.cruise
-    if not reason and (v_err.max() > 1.0 or v[-1] < 0.9 * cruise):
+    free = free_speed_at_end(result)
+    if not reason and (v_err.max() > 1.0 or v[-1] < 0.9 * free):
         reason = f"speed-tracking failure (max |v_ref - v| = {v_err.max():.2f} m/s, final v = {v[-1]:.1f} m/s)"
+        if free < result.scenario.ego.cruise:
+            reason = reason[:-1] + f", held to {free:.1f} m/s by the vehicle ahead)"
     if not reason and result.aborts > result.scenario.forced_aborts:
         reason = f"repeated corrections ({result.aborts} aborted lane change(s))"
     summary: dict[str, float] = {"n_lane_changes": float(len(events)), "censored": float(censored)}

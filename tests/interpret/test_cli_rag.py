@@ -145,6 +145,8 @@ def test_drive_keeps_a_stated_maximum_speed(env: dict[str, str], tmp_path: Path)
 
     v_kmh = 3.6 * pd.read_csv(tmp_path / "trace.csv")["v"]
     assert v_kmh.max() <= 100.0 and len(out["lane_changes"]) >= 2
+    # the 40 s end comes while it closes on the third 80 km/h car: held by traffic, a valid drive
+    assert out["valid"], out["invalid_reason"]
     assert not (out["safety"]["collision"] or out["safety"]["offroad"] or out["safety"]["loss_of_control"])
     # a wish above the legal limit is reported as capped and never driven
     fast = runner.invoke(app, ["drive", "--command", "do 160 km/h", "--json"], env=env)
