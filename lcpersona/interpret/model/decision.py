@@ -14,7 +14,10 @@ within 1 point of the best. Measured (1633 commands, temperature 1.08): cost 1 g
 16.9 % of the non-aggressive commands answered aggressive, 1.5 gives 82.7 % / 11.7 % (the best
 accuracy), 2 gives 82.3 % / 7.9 %, 2.5 gives 80.6 % / 5.9 %, 3 gives 78.6 % / 5.1 %, 4 gives
 77.3 % / 3.1 %. A higher cost buys fewer risky answers with aggressive recall (90.2 % at cost 1,
-78.7 % at 2, 60.9 % at 4): docs/interpretation.md.
+78.7 % at 2, 60.9 % at 4): docs/interpretation.md. Re-measured on 2455 commands (temperature
+1.127, ``python benchmarks/decision_cost.py``, with the restraint rule below): cost 1 87.7 % / 7.8 %,
+1.5 87.8 % / 5.3 % (the best), 2 87.1 % / 3.8 %, 2.5 86.1 % / 2.9 %, 3 84.9 % / 2.7 %, 4 84.1 % /
+2.2 %; the rule still chooses 2 (aggressive recall 83.8 %).
 
 An uncertain answer never escalates: :func:`decide` with the passenger's ``current`` style keeps
 it when the decided style is riskier (aggressive over normal over conservative) and the answer's
@@ -26,7 +29,9 @@ no sign of pace (a fast cue, a negated slow one, a complaint of slowness, negate
 never answered aggressive (:func:`without_pace`; ``decide(..., pace=False)``): "take the next exit",
 "we left early, so hang back", "we don't need to get past him". Measured on the grouped
 cross-validation (out-of-fold probabilities, 1633 commands): 85.9 -> 86.0 % at the decision,
-non-aggressive answered aggressive 5.2 -> 4.3 %, aggressive recall 80.4 -> 80.0 %.
+non-aggressive answered aggressive 5.2 -> 4.3 %, aggressive recall 80.4 -> 80.0 %; on 2455
+commands (``benchmarks/decision_cost.py``, 260 commands restrained): 87.5 -> 87.1 %, 4.0 -> 3.8 %,
+85.0 -> 83.8 %.
 """
 
 from __future__ import annotations
