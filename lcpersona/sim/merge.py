@@ -25,6 +25,15 @@ while the change is refused (:meth:`lcpersona.sim.decider.LaneChangeDecider.upda
    seconds; at most ALIGN_SPEED faster than the gap, half of it slower: falling back far below the
    flow would make the cars behind close in), within [0, the road's limit].
 
+6. while the car is more than ``CATCH_UP`` below its merge speed, its speed plan tracks that speed
+   at least as firmly as the paper's firmest preset does (:func:`catch_up_weights`: aggressive
+   L1's speed weights; the style's acceleration bounds a_min / a_max and its path weights stay). A
+   lane that ends leaves a gentle style too little time: conservative's weights reach about
+   1 m/s^2 of its 2.5 allowed, so on a 155 m acceleration lane entered at 22 m/s it stays short of
+   the 25 m/s a driver behind asks for until it has to brake for the end, and then waits at the
+   end for a gap it can enter from rest (docs/evaluation.md, random 24). Reaching the flow's speed
+   is part of merging, not a matter of taste; how the car changes lanes stays the style's.
+
 No gap at all: no merge speed; the car keeps its speed and brakes for the end of its lane once it
 is within :func:`stop_room`, and waits there. The admission alone decides when the change starts:
 the merge speed only brings the car to where the admission will hold.
@@ -37,17 +46,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lcpersona.params import PAPER_TABLE, Level, Style, StyleParams
 from lcpersona.safety.rules import admit
 from lcpersona.sim.traffic import VehicleSnapshot
 
 __all__ = [
     "ALIGN_SPEED",
     "ALIGN_TIME",
+    "CATCH_UP",
     "LANE_END_DECELERATION",
     "LANE_END_MARGIN",
     "MERGE_ROOM",
     "PULL_OUT_ROOM",
     "Gap",
+    "catch_up_weights",
     "choose_gap",
     "stop_room",
 ]  # fmt: skip
@@ -84,6 +96,10 @@ LANE_END_MARGIN = 10.0
 #: standstill can still clear the end: from rest every preset needs 9-10 m ahead of its front bumper
 #: (3.5 m lanes) to 12 m (3.75 m lanes) to move out at all, and STOP_GAP alone leaves it about 9.
 PULL_OUT_ROOM = 6.0
+#: A car more than this below its merge speed [m/s] closes in with the firmest preset's speed
+#: weights (:func:`catch_up_weights`).
+CATCH_UP = 0.5
+_FIRMEST = PAPER_TABLE[Style.AGGRESSIVE, Level.L1]
 #: Positions along a gap between two vehicles at which the admission is tried (:func:`_place`).
 PLACES = 9
 #: An open end of a gap (ahead of the foremost vehicle, behind the rearmost) is this time headway
@@ -180,6 +196,15 @@ def _place(
     if admitted:
         return min(admitted, key=lambda p: abs(p - ego_s)), True
     return (best[1] if best is not None else 0.5 * (lo + hi)), False
+
+
+def catch_up_weights(params: StyleParams) -> StyleParams:
+    """``params`` with speed-tracking weights at least as firm as the paper's aggressive L1 (w_v no
+    lower, w_a and w_j no higher): the speed plan of a car catching up with its merge speed (module
+    docstring, step 6). Its a_min / a_max and every path weight are the style's."""
+    return params.replace(
+        w_v=max(params.w_v, _FIRMEST.w_v), w_a=min(params.w_a, _FIRMEST.w_a), w_j=min(params.w_j, _FIRMEST.w_j)
+    )
 
 
 def stop_room(v: float, *, margin: bool = True) -> float:

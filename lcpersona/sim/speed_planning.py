@@ -19,6 +19,7 @@ from lcpersona.planning import SpeedOptimizer, SpeedProblem
 from lcpersona.planning.qp import QPStatus
 from lcpersona.planning.speed import SpeedPlan
 from lcpersona.safety.rules import r79_critical_distance
+from lcpersona.sim.merge import CATCH_UP, catch_up_weights
 from lcpersona.sim.road import Road
 from lcpersona.sim.traffic import VehicleSnapshot
 from lcpersona.vehicle_params import VehicleParams
@@ -323,6 +324,8 @@ class SpeedPlanning:
             s0=start.s, v0=start.v, a0=start.a, v_cruise=cruise, v_limit=v_limit, v_ref=v_ref,
             s_lower=np.full(len(self._speed_t), start.s), s_upper=s_upper, s_ref=s_ref, a_lower=a_lower,
         )  # fmt: skip
+        if self.merge_speed is not None and self.merge_speed > start.v + CATCH_UP:
+            params = catch_up_weights(params)  # catching up with the gap to merge into
         speed = self._solve_speed(problem, params, shift=1)
         if not speed.ok:
             # Apollo re-solves with relaxed bounds: the vehicle's full deceleration

@@ -183,3 +183,51 @@ def test_a_car_that_stood_at_its_lane_s_end_can_pull_out_from_rest(key: tuple[st
     assert room == pytest.approx(STOP_GAP + PULL_OUT_ROOM, abs=1.0)  # measured 15.4 m
     # 8 s later the car is in lane 0 (its centre within a metre of the lane's) and under way
     assert moved > 50.0 and abs(l_end) < 1.0
+
+
+def _catch_up(params_key: tuple[str, str], merge_speed: float | None) -> tuple[float, float]:
+    """The planner alone (real OSQP QPs) on an acceleration lane ending at 250 m, from 22.2 m/s at
+    s = 60 m, planning to stay in lane -1 with the decider's merge speed: (speed after 2.5 s,
+    largest acceleration over them)."""
+    from lcpersona.params import PAPER_TABLE
+    from lcpersona.sim.planner import Planner
+    from lcpersona.sim.speed_planning import PlanStart
+    from lcpersona.vehicle_params import DEFAULT_VEHICLE
+
+    road = Road(n_lanes=2, length=2000.0, entry_end=250.0, lane_width=3.5)
+    planner = Planner(road, DEFAULT_VEHICLE, cruise_speed=30.0, speed_limit=36.1)
+    planner.merge_speed = merge_speed
+    st = PlanStart(s=60.0, v=22.2, a=0.0, l=road.lane_center(-1), dl=0.0, ddl=0.0)
+    t, a_max = 0.0, 0.0
+    for _ in range(25):
+        plan = planner.plan(t, st, -1, PAPER_TABLE[params_key], [], 0.1)
+        t += 0.1
+        s, v, a = plan.at_time(t)
+        st = PlanStart(s=s, v=v, a=a, l=st.l, dl=0.0, ddl=0.0)
+        a_max = max(a_max, a)
+    return st.v, a_max
+
+
+def test_a_gentle_style_catches_up_with_its_merge_speed_as_firmly_as_the_firmest_preset(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from lcpersona.params import PAPER_TABLE
+    from lcpersona.sim.merge import catch_up_weights
+
+    calm = PAPER_TABLE["conservative", "L2"]
+    firm = catch_up_weights(calm)
+    assert (firm.w_v, firm.w_a, firm.w_j) == (30.0, 0.3, 0.2)  # aggressive L1's speed weights
+    assert firm.replace(w_v=calm.w_v, w_a=calm.w_a, w_j=calm.w_j) == calm  # the rest is the style's
+    assert catch_up_weights(PAPER_TABLE["aggressive", "L1"]) == PAPER_TABLE["aggressive", "L1"]
+    # random 24 (docs/evaluation.md): 22.2 m/s, the gap's driver behind at 24.9 m/s
+    v_calm, a_calm = _catch_up(("conservative", "L2"), 24.9)
+    v_aggr, _ = _catch_up(("aggressive", "L1"), 24.9)
+    # within 0.2 m/s of the gap's speed after 2.5 s, as aggressive L1 (measured 24.96 and 24.91
+    # m/s), at no more than conservative's own a_max (measured 2.28 m/s^2)
+    assert v_calm > 24.7 and v_aggr > 24.7 and a_calm <= calm.a_max + 1e-6
+    # the style's own weights (catching up switched off): 24.27 m/s, at most 1.14 m/s^2
+    import lcpersona.sim.speed_planning as speed_planning
+
+    monkeypatch.setattr(speed_planning, "CATCH_UP", float("inf"))
+    v_own, a_own = _catch_up(("conservative", "L2"), 24.9)
+    assert v_own < 24.5 and a_own < 1.5
