@@ -10,6 +10,7 @@ from lcpersona.safety.rules import APOLLO_ONLY, Admission, admit
 from lcpersona.sim.merge import ALIGN_SPEED, choose_gap, stop_room
 from lcpersona.sim.road import Road
 from lcpersona.sim.scenario import DeciderConfig
+from lcpersona.sim.speed_planning import STOP_GAP
 from lcpersona.sim.traffic import VehicleSnapshot
 
 __all__ = [
@@ -150,8 +151,11 @@ class LaneChangeDecider:
                 if verdict.ok:
                     return Decision(self.target, True, ask=self._still_asked(s, others))
                 crossed = road.lane_of(l) == self.target
-                # the lane it leaves ends: over the line, or without room left to stop in it, it completes
-                origin_end = road.lane_end(self.lane) - s
+                # the lane it leaves ends: over the line, or without room left to stop in it, it
+                # completes; the room is the front bumper's less the speed plan's STOP_GAP before the
+                # end's wall, where a car back in that lane is held (random 22 at density 30: sent back
+                # 14 m before the end at 6 m/s, aggressive L3 ran off the road where the lane ended)
+                origin_end = road.lane_end(self.lane) - s - self.ego_length / 2 - STOP_GAP
                 if math.isfinite(origin_end) and (crossed or origin_end < stop_room(v, margin=False)):
                     return Decision(self.target, True, ask=self._still_asked(s, others))
                 back = self._admit(self.lane, s, v, others, t, t - self.started_at) if crossed else None

@@ -25,9 +25,12 @@ while the change is refused (:meth:`lcpersona.sim.decider.LaneChangeDecider.upda
    seconds; at most ALIGN_SPEED faster than the gap, half of it slower: falling back far below the
    flow would make the cars behind close in), within [0, the road's limit].
 
-6. while the car is more than ``CATCH_UP`` below its merge speed, its speed plan tracks that speed
-   at least as firmly as the paper's firmest preset does (:func:`catch_up_weights`: aggressive
-   L1's speed weights; the style's acceleration bounds a_min / a_max and its path weights stay). A
+6. while the car is more than ``CATCH_UP`` below its merge speed and its lane's end is still beyond
+   the room it brakes in for it (:func:`stop_room`; no stop wall yet), its speed plan tracks that
+   speed at least as firmly as the paper's firmest preset does (:func:`catch_up_weights`:
+   aggressive L1's speed weights; the style's acceleration bounds a_min / a_max and its path
+   weights stay; :func:`catching_up`). A car braking for the end, or standing at it, pulls out with
+   its own weights (``Planner._near_lane_end``, whichever lane it plans in). A
    lane that ends leaves a gentle style too little time: conservative's weights reach about
    1 m/s^2 of its 2.5 allowed, so on a 155 m acceleration lane entered at 22 m/s it stays short of
    the 25 m/s a driver behind asks for until it has to brake for the end, and then waits at the
@@ -60,6 +63,7 @@ __all__ = [
     "PULL_OUT_ROOM",
     "Gap",
     "catch_up_weights",
+    "catching_up",
     "choose_gap",
     "stop_room",
 ]  # fmt: skip
@@ -196,6 +200,13 @@ def _place(
     if admitted:
         return min(admitted, key=lambda p: abs(p - ego_s)), True
     return (best[1] if best is not None else 0.5 * (lo + hi)), False
+
+
+def catching_up(merge_speed: float | None, v: float, *, braking_for_end: bool) -> bool:
+    """Whether a car at ``v`` [m/s] with the decider's ``merge_speed`` plans its speed with
+    :func:`catch_up_weights` (module docstring, step 6); ``braking_for_end``: the car is where it
+    would brake for its lane's end."""
+    return merge_speed is not None and not braking_for_end and merge_speed > v + CATCH_UP
 
 
 def catch_up_weights(params: StyleParams) -> StyleParams:

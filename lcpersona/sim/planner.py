@@ -18,7 +18,7 @@ from lcpersona.params import StyleParams
 from lcpersona.planning import PathOptimizer, PathPlan, PathProblem, SpeedOptimizer, SpeedProblem, lane_change_corridor
 from lcpersona.planning.path import LateralWeightScaling, path_horizon
 from lcpersona.planning.qp import QPStatus
-from lcpersona.sim.merge import PULL_OUT_ROOM, stop_room
+from lcpersona.sim.merge import PULL_OUT_ROOM, catching_up, stop_room
 from lcpersona.sim.road import Road
 from lcpersona.sim.speed_planning import CURVATURE_EVERY, FRICTION_SHARE, STOP_GAP, PlanStart, SpeedPlanning
 from lcpersona.sim.traffic import VehicleSnapshot
@@ -196,6 +196,14 @@ class Planner(SpeedPlanning):
             name=LANE_END, s=end + WALL_LENGTH / 2, l=self.road.lane_center(current), v=0.0, length=WALL_LENGTH,
             width=self.road.lane_width - 0.2,
         )  # fmt: skip
+
+    def _near_lane_end(self, start: PlanStart) -> bool:
+        """Whether the car is where it would brake for the end of the lane it is in, had it to stay
+        there (the stop wall PULL_OUT_ROOM before the end within :func:`~lcpersona.sim.merge.stop_room`),
+        whichever lane it plans in: a change out of the lane started there is a pull-out, which the
+        style's own speed weights drive (:func:`lcpersona.sim.merge.catching_up`)."""
+        end = self.road.lane_end(self.road.lane_of(start.l))
+        return math.isfinite(end) and end - (start.s + self.front_offset) - PULL_OUT_ROOM <= stop_room(start.v)
 
     @property
     def qp_setups(self) -> int:
@@ -376,6 +384,7 @@ class Planner(SpeedPlanning):
         wall = self._lane_end_wall(start, lane)
         if wall is not None:
             others = [*others, wall]
+        self.catching_up = catching_up(self.merge_speed, start.v, braking_for_end=self._near_lane_end(start))
         reused = self._reuse(start, lane, params, others) if self.reuse_path else None
         found = None if reused is not None else self._path(start, lane, params, others, period)
         if reused is not None:

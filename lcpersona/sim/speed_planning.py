@@ -19,7 +19,7 @@ from lcpersona.planning import SpeedOptimizer, SpeedProblem
 from lcpersona.planning.qp import QPStatus
 from lcpersona.planning.speed import SpeedPlan
 from lcpersona.safety.rules import r79_critical_distance
-from lcpersona.sim.merge import CATCH_UP, catch_up_weights
+from lcpersona.sim.merge import catch_up_weights
 from lcpersona.sim.road import Road
 from lcpersona.sim.traffic import VehicleSnapshot
 from lcpersona.vehicle_params import VehicleParams
@@ -82,6 +82,8 @@ class SpeedPlanning:
     speed_time: float
     #: the decider's merge speed (:attr:`lcpersona.sim.decider.Decision.merge_speed`) for this cycle
     merge_speed: float | None = None
+    #: this cycle's speed plan catches up with the merge speed (:func:`lcpersona.sim.merge.catching_up`)
+    catching_up: bool = False
     _speed_t: FloatArray
 
     def _st_bounds(
@@ -324,7 +326,7 @@ class SpeedPlanning:
             s0=start.s, v0=start.v, a0=start.a, v_cruise=cruise, v_limit=v_limit, v_ref=v_ref,
             s_lower=np.full(len(self._speed_t), start.s), s_upper=s_upper, s_ref=s_ref, a_lower=a_lower,
         )  # fmt: skip
-        if self.merge_speed is not None and self.merge_speed > start.v + CATCH_UP:
+        if self.catching_up:
             params = catch_up_weights(params)  # catching up with the gap to merge into
         speed = self._solve_speed(problem, params, shift=1)
         if not speed.ok:

@@ -127,6 +127,22 @@ def test_over_the_line_from_an_ending_lane_the_change_completes_even_when_refuse
     assert d.changing and d.target_lane == 0 and dec.aborts == 0
 
 
+@pytest.mark.parametrize(("s", "returns"), [(230.0, False), (200.0, True)])
+def test_a_refused_change_returns_only_where_the_car_can_stop_before_its_lane_s_end(s: float, returns: bool) -> None:
+    # random 22 at density 30: refused half-way 14 m before the end at 6 m/s, aggressive L3 was sent
+    # back and ran off the road's edge where its lane ended. At 10 m/s, 20 m before the end (centre;
+    # front bumper 17.5 m), the car cannot stop the speed plan's STOP_GAP before the end: it goes on
+    dec = _decider()
+    d = dec.update(0.0, s, ROAD.lane_center(-1), 10.0, [])
+    assert d.changing and d.target_lane == 0
+    fast = _car("fast", s - 25.0, 24.0)  # closing in behind in lane 0: refused now
+    assert not admit(s + 1.0, 10.0, EGO_LEN, [fast], LO, HI).ok
+    d = dec.update(0.1, s + 1.0, ROAD.lane_center(-1) + 0.3, 10.0, [fast])
+    room = ROAD.entry_end - (s + 1.0) - EGO_LEN / 2 - STOP_GAP
+    assert (room >= stop_room(10.0, margin=False)) is returns  # 12.5 m at 4 m/s^2
+    assert d.changing is not returns and dec.aborts == int(returns)
+
+
 def test_the_same_refusal_on_a_through_lane_returns_the_car() -> None:
     road = Road(n_lanes=3, length=2000.0)
     dec = LaneChangeDecider(road, DeciderConfig(), cruise_speed=33.0, ego_length=EGO_LEN, safety=True)
@@ -226,8 +242,27 @@ def test_a_gentle_style_catches_up_with_its_merge_speed_as_firmly_as_the_firmest
     # m/s), at no more than conservative's own a_max (measured 2.28 m/s^2)
     assert v_calm > 24.7 and v_aggr > 24.7 and a_calm <= calm.a_max + 1e-6
     # the style's own weights (catching up switched off): 24.27 m/s, at most 1.14 m/s^2
-    import lcpersona.sim.speed_planning as speed_planning
+    import lcpersona.sim.merge as merge
 
-    monkeypatch.setattr(speed_planning, "CATCH_UP", float("inf"))
+    monkeypatch.setattr(merge, "CATCH_UP", float("inf"))
     v_own, a_own = _catch_up(("conservative", "L2"), 24.9)
     assert v_own < 24.5 and a_own < 1.5
+
+
+def test_a_car_braking_for_its_lane_s_end_pulls_out_with_its_own_weights() -> None:
+    from lcpersona.params import PAPER_TABLE
+    from lcpersona.sim.merge import catching_up, stop_room
+    from lcpersona.sim.planner import Planner
+    from lcpersona.sim.speed_planning import PlanStart
+    from lcpersona.vehicle_params import DEFAULT_VEHICLE
+
+    road = Road(n_lanes=2, length=2000.0, entry_end=250.0, lane_width=3.5)
+    planner = Planner(road, DEFAULT_VEHICLE, cruise_speed=30.0, speed_limit=36.1)
+    planner.merge_speed = 24.9
+    for s, up in ((60.0, True), (200.0, False)):  # 186 m and 46 m before the end, stop room 71.6 m
+        st = PlanStart(s=s, v=22.2, a=0.0, l=road.lane_center(-1), dl=0.0, ddl=0.0)
+        planner.plan(0.0, st, -1, PAPER_TABLE["conservative", "L2"], [], 0.1)
+        assert planner.catching_up is up
+    assert 250.0 - 200.0 < stop_room(22.2) < 250.0 - 60.0
+    assert catching_up(24.9, 22.2, braking_for_end=False) and not catching_up(24.9, 22.2, braking_for_end=True)
+    assert not catching_up(None, 22.2, braking_for_end=False) and not catching_up(22.6, 22.2, braking_for_end=False)
