@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import Any
 
 import numpy as np
 
@@ -50,7 +51,7 @@ def score(answers: list[str], truth: list[str]) -> dict[str, float]:
     }
 
 
-def run() -> dict[str, object]:
+def run() -> dict[str, Any]:
     items = load_rag_dataset()
     vectors = default_embedder().encode([c.text for c in items])
     cv = grouped_cv(items, vectors, tune=True)
@@ -69,21 +70,27 @@ def run() -> dict[str, object]:
     }  # fmt: skip
 
 
+def text(res: dict[str, Any]) -> str:
+    lines = [f"{res['n']} commands, temperature {res['temperature']}"]
+    lines += [
+        f"cost {r['cost']:>4}: accuracy {r['accuracy']:5.1f} %  risky {r['risky_of_non_aggressive']:4.1f} %  "
+        f"aggressive recall {r['aggressive_recall']:5.1f} %"
+        for r in res["rows"]
+    ]
+    lines.append(f"chosen by the rule: {res['chosen']} (shipped: {res['shipped']})")
+    lines.append(
+        f"at the shipped cost without the restraint rule ({res['restrained']} commands it restrains): "
+        f"{res['without_restraint_rule']}"
+    )
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--json", action="store_true")
-    args = ap.parse_args()
+    as_json = ap.parse_args().json
     res = run()
-    if args.json:
-        print(json.dumps(res))
-        return
-    print(f"{res['n']} commands, temperature {res['temperature']}")
-    for r in res["rows"]:  # type: ignore[attr-defined]
-        print(f"cost {r['cost']:>4}: accuracy {r['accuracy']:5.1f} %  risky {r['risky_of_non_aggressive']:4.1f} %  "
-              f"aggressive recall {r['aggressive_recall']:5.1f} %")  # fmt: skip
-    print(f"chosen by the rule: {res['chosen']} (shipped: {res['shipped']})")
-    print(f"at the shipped cost without the restraint rule ({res['restrained']} commands it restrains): "
-          f"{res['without_restraint_rule']}")  # fmt: skip
+    print(json.dumps(res) if as_json else text(res))
 
 
 if __name__ == "__main__":
