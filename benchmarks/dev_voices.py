@@ -1,10 +1,12 @@
-"""The embedded classifier on the small development set ``benchmarks/dev/voices.tsv``: accuracy per
-family, the risky errors (a normal or conservative command answered aggressive) and each miss.
+"""The embedded classifier on a development set under ``benchmarks/dev/``: accuracy per family, the
+risky errors (a normal or conservative command answered aggressive) and each miss.
 
-The set was written by the author of the third template pass, after the templates and before any
-classifier output on it; it is tuned on (its misses are printed), so it is no evaluation set.
+``voices`` (57 commands) was written by the author of the third template pass, after the templates
+and before any classifier output on it; ``weak`` (120: limits 40, reversal 30, negation 30,
+manoeuvre 20) by the fourth pass's author before any change of that pass. Both are tuned on (their
+misses are printed), so neither is an evaluation set.
 
-    python benchmarks/dev_voices.py [--json]
+    python benchmarks/dev_voices.py [--set voices|weak] [--json]
 """
 
 from __future__ import annotations
@@ -16,13 +18,14 @@ from pathlib import Path
 
 from lcpersona.interpret.model.classifier import EmbeddedClassifier
 
-DEV = Path(__file__).resolve().parent / "dev" / "voices.tsv"
+DEV = Path(__file__).resolve().parent / "dev"
+SETS = ("voices", "weak")
 
 
-def load() -> list[tuple[str, str, str]]:
-    """(style, family, text) per line of the development set (``#`` lines are comments)."""
+def load(name: str = "voices") -> list[tuple[str, str, str]]:
+    """(style, family, text) per line of the development set ``name`` (``#`` lines are comments)."""
     rows = []
-    for line in DEV.read_text(encoding="utf-8").splitlines():
+    for line in (DEV / f"{name}.tsv").read_text(encoding="utf-8").splitlines():
         if line.strip() and not line.startswith("#"):
             style, family, text = line.split("\t")
             rows.append((style, family, text))
@@ -31,9 +34,10 @@ def load() -> list[tuple[str, str, str]]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("--set", choices=SETS, default="voices", help="the development set (default: voices)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    rows = load()
+    rows = load(args.set)
     got = EmbeddedClassifier().classify_batch([t for _, _, t in rows])
     right, total = Counter(), Counter()
     misses = []
