@@ -29,7 +29,7 @@ from lcpersona.interpret.model.features import CUE_NAMES, cue_features
 from lcpersona.interpret.retrieval.templates import PER_TEMPLATE, expand_templates, template_key
 from lcpersona.interpret.rules.abstain import check_text
 from lcpersona.interpret.rules.clauses import standing_request, standing_texts
-from lcpersona.interpret.rules.constraints import KMH_PER_MPH, TRACKING_MARGIN_KMH, parse_constraints
+from lcpersona.interpret.rules.constraints import KMH_PER_MPH, TRACKING_MARGIN_KMH, parse_constraints, spelled_numbers
 from lcpersona.interpret.rules.meta import meta_instruction
 from lcpersona.interpret.rules.negation import negated_positions
 
@@ -118,6 +118,16 @@ def test_the_limit_without_a_number_and_the_reference_speed() -> None:
         ("Speed up. Scrap that, nice and gentle.", "nice and gentle.", False),
         ("Speed up. Scrap that.", "Speed up. Scrap that.", True),
         ("Overtake the van. Scrap that, stay behind it.", "stay behind it.", False),
+        # the fourth pass's markers, each with a pause where a request could use the same words
+        ("Stay behind the bus. Correction: overtake it now.", "overtake it now.", False),
+        ("Hurry up. Oh wait, the meeting's off, take it easy.", "the meeting's off, take it easy.", False),
+        ("Speed up. Hang on, there's a school here.", "there's a school here.", False),
+        ("Overtake the truck and hang on to the wheel.", "Overtake the truck and hang on to the wheel.", False),
+        ("Go flat out. Nah, only joking, standard pace.", "standard pace.", False),
+        ("Floor it. Sorry, I didn't mean that, gently please.", "gently please.", False),
+        ("Let's make good time. Erm, actually, go slowly.", "go slowly.", False),
+        ("Normal pace is fine. Thinking about it, go faster.", "go faster.", False),
+        ("I'd say speed up, but you know what, keep it slow.", "keep it slow.", False),
     ],
 )
 def test_the_later_request_stands(text: str, standing: str, withdrawn: bool) -> None:
@@ -428,6 +438,75 @@ def test_a_wish_below_the_roads_limit(text: str, below: bool, road: float) -> No
     assert said.as_dict()["below_limit"] is below
 
 
+@pytest.mark.parametrize(
+    ("text", "digits"),
+    [
+        ("keep her at sixty", "keep her at 60"),
+        ("fifty-five is plenty", "55 is plenty"),
+        ("a hundred and ten tops", "110 tops"),
+        ("one hundred twenty", "120"),
+        ("ten under the limit in twenty minutes", "ten under the limit in 20 minutes"),  # small numbers stay
+        ("the seventies and fifty-fifty", "the seventies and fifty-fifty"),  # no number word alone
+    ],
+)
+def test_spelled_numbers_become_digits(text: str, digits: str) -> None:
+    assert spelled_numbers(text) == digits
+
+
+@pytest.mark.parametrize(
+    ("text", "max_", "target", "road"),
+    [
+        ("Keep her at sixty.", NAN, 60.0, NAN),
+        ("No more than seventy, please.", 70.0, NAN, NAN),
+        # the road's limit said again is the target; a second bare number beside a stated limit is the wish
+        ("The limit's 100, so 100 is fine.", NAN, 100.0, 100.0),
+        ("It's a fifty zone, so fifty it is.", NAN, 50.0, 50.0),
+        ("The sign says 100 but 80 feels safer.", NAN, 80.0, 100.0),
+        ("Let's keep it at eighty even though we could do a hundred.", NAN, 80.0, 100.0),
+        # a command that names mph states its bare numbers in mph
+        ("The signs say 60, but 50 mph is plenty.", NAN, 50 * KMH_PER_MPH, 60 * KMH_PER_MPH),
+        ("The signs say 60, but 50 km/h is plenty.", NAN, 50.0, 60.0),
+    ],
+)
+def test_speeds_in_words_the_limits_number_again_and_the_commands_unit(
+    text: str, max_: float, target: float, road: float
+) -> None:
+    said = parse_constraints(text)
+    for got, want in ((said.max_speed_kmh, max_), (said.target_speed_kmh, target), (said.stated_limit_kmh, road)):
+        assert (math.isnan(want) and math.isnan(got)) or got == pytest.approx(want, abs=0.01), (text, got, want)
+
+
+@pytest.mark.parametrize(
+    ("text", "at", "below", "as_min"),
+    [
+        ("Stay at the limit, no more and no less.", True, False, False),
+        ("Stay at the parking, no more and no less.", False, False, False),
+        ("Just sit on the posted speed.", True, False, False),
+        ("Go with the flow of traffic.", True, False, False),
+        ("Go with the bus route.", False, False, False),
+        ("Keep pace with the cars around us and don't exceed the limit.", True, False, False),
+        ("Exceed the limit, we're late.", False, False, False),
+        ("The limit's 100, so 100 is fine.", True, False, False),
+        ("The limit's 100, so 80 is fine.", False, True, False),
+        # a bound by an amount is below; the same bound described is not, nor a wish at all
+        ("Ten under the limit, please.", False, True, False),
+        ("We're ten under the limit, bring it up.", False, False, False),
+        ("Keep it a good bit under what the signs say.", False, True, False),
+        ("You're a little under the limit, nudge it up.", False, False, False),
+        ("Keep it a little under the limit.", False, True, False),
+        ("You don't have to drive at the limit.", False, True, False),
+        ("Just under the speed of the traffic, please.", False, True, False),
+        # the limit as a floor: a wish for pace
+        ("Don't dip below the limit at all.", False, False, True),
+        ("Don't go over the limit at all.", True, False, False),
+    ],
+)
+def test_at_the_limit_below_it_and_the_limit_as_a_floor(text: str, at: bool, below: bool, as_min: bool) -> None:
+    said = parse_constraints(text)
+    assert (said.at_limit, said.below_limit, said.limit_as_min) == (at, below, as_min)
+    assert said.as_dict()["at_limit"] is at
+
+
 def _cue(text: str, name: str) -> float:
     return float(dict(zip(CUE_NAMES, cue_features([text])[0], strict=True))[name])
 
@@ -446,6 +525,21 @@ def _cue(text: str, name: str) -> float:
         ("Take the next exit.", "Take the next exit, we're late.", "manoeuvre_only"),
         # a wish below the limit
         ("Stay well under 100.", "Stay under 100.", "below_limit"),
+        ("Stay ten under the limit.", "Stay at the limit.", "below_limit"),
+        # at the limit or with the traffic
+        ("Stay at the limit.", "Stay ten under the limit.", "at_limit"),
+        ("Go with the flow.", "Go with the bus.", "at_limit"),
+        # a limit stated as a floor is a stated minimum
+        ("Don't dip below the limit.", "Don't dip below the bridge.", "stated_speed"),
+        # being held up is a complaint of slowness, negated or not; "too risky" one of risk
+        ("Don't let the bus hold us up.", "Don't let the bus hold the door.", "too_slow"),
+        ("That gap is too risky.", "That gap is risky.", "too_fast"),
+        # "pace" or "speed" that names the pace kept or the road's is no fast cue
+        ("Pick up the pace.", "Keep this pace.", "fast"),
+        ("Some speed, please.", "Sit on the posted speed.", "fast"),
+        ("Keep the pace up.", "Keep pace with the traffic.", "fast"),
+        ("Merge with some urgency.", "Merge with some care.", "fast"),
+        ("Keep the lane changes gradual.", "Keep the lane changes.", "slow"),
     ],
 )
 def test_structure_cues_in_minimal_pairs(with_it: str, without: str, name: str) -> None:

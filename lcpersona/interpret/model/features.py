@@ -14,9 +14,16 @@ time", it is a hurry), a wish to stay below the road's limit
 other cue ("take the next exit", "merge left after the truck": no style is asked for), and a
 negated overtaking action ("we don't need to get past him", "no overtaking", "don't feel you have
 to keep up"), which asks for restraint. "Speed" in "speed limit", "speed trap", "speed camera" is
-no fast cue. Phrases of restraint ("hang back", "sit behind", "let them pass", "the slow lane") are
-slow cues and phrases of pace ("foot down", "get a move on", "take that gap", "the fast lane", "miss
-my flight") fast ones, negated like any other cue.
+no fast cue, nor is "pace" or "speed" after a word that names the pace kept or the road's ("this pace
+is right", "the usual pace", "the posted speed", :data:`KEPT_PACE`) or before "with" / "of" ("keep
+pace with the traffic"). A wish to drive at the road's limit or with the traffic (``at_limit``,
+:attr:`~lcpersona.interpret.rules.constraints.SpeedConstraints.at_limit`: "stay at the limit", "go
+with the flow", "the limit's 100, so 100 is fine") is a count of its own; a limit stated as a floor
+("don't dip below the limit") counts as a stated minimum speed. Phrases of restraint ("hang back",
+"sit behind", "let them pass", "the slow lane") are slow cues and phrases of pace ("foot down", "get
+a move on", "take that gap", "the fast lane", "miss my flight") fast ones, negated like any other
+cue; being held up ("don't let the bus hold us up") is a complaint of slowness like "dawdling", and
+"too risky" one of risk, like "too fast".
 """
 
 from __future__ import annotations
@@ -37,11 +44,11 @@ FAST = ("aggress", "agress", "sport", "fast", "quick", "speed", "hurr", "rush", 
         "floor", "push", "hard", "risk", "bold", "swift", "pace", "step on", "move it", "energ", "lively", "punch",
         "thrill", "excit", "adrenalin", "flat out", "foot down", "get a move on", "get a shift on", "go for it",
         "take the gap", "take that gap", "go for the gap", "go for that gap", "gun it", "hit the gas", "chop chop",
-        "fast lane", "outside lane", "get past", "miss my", "miss our", "miss the")  # fmt: skip
+        "fast lane", "outside lane", "get past", "miss my", "miss our", "miss the", "urgenc")  # fmt: skip
 #: Words for driving too slowly: a complaint whether or not negated ("you're dawdling", "don't
 #: dawdle", "no need to tiptoe around" all ask for more pace): counted as ``too_slow``.
 DAWDLE = ("timid", "sluggish", "snail", "crawl", "dawdl", "tiptoe", "hesitant", "hang about", "hanging about",
-          "faff", "pussyfoot", "dither")  # fmt: skip
+          "faff", "pussyfoot", "dither", "hold us up", "holding us up", "holds us up", "held up")  # fmt: skip
 SLOW = ("slow", "careful", "caution", "cautious", "gentl", "calm", "smooth", "soft", "comfort", "relax", "eas",
         "safe", "defensiv", "patient", "abrupt", "jerk", "scar", "sick", "nause", "queas", "dizz", "nervous",
         "anxious", "afraid", "fragil", "delicat", "sleep", "asleep", "nap", "baby", "pregnan", "ice", "icy",
@@ -49,7 +56,7 @@ SLOW = ("slow", "careful", "caution", "cautious", "gentl", "calm", "smooth", "so
         "tone it down", "chill", "hurt", "injur", "surgery", "pain", "lazi", "lazy", "leisur", "hold back",
         "holding back", "hang back", "sit behind", "stay behind", "let them go", "let them pass", "let them past",
         "let everyone pass", "let everyone else pass", "keep well back", "drop back", "back off", "slow lane",
-        "inside lane")  # fmt: skip
+        "inside lane", "gradual", "unhurried", "unrushed")  # fmt: skip
 NORMAL = ("normal", "regular", "standard", "usual", "default", "moderat", "balanc", "average", "typical",
           "ordinar", "middle", "medium", "in between", "routine", "as always", "everyday", "on time", "on schedule",
           "sensibl", "reasonabl", "steady", "cruis", "unremarkabl", "unexceptional")  # fmt: skip
@@ -59,8 +66,14 @@ NOT_CUES = {"hardly", "hardware", "later", "lately", "latest", "latex", "rack", 
             "painter", "napkin", "napkins", "scarf", "scarves", "software", "terrific", "icon", "icons"}  # fmt: skip
 CUE_NAMES: tuple[str, ...] = (
     "fast", "slow", "normal", "not_fast", "not_slow", "not_normal", "too_fast", "too_slow",
-    "stated_max", "stated_speed", "spare", "not_spare", "below_limit", "manoeuvre_only", "not_overtake",
+    "stated_max", "stated_speed", "spare", "not_spare", "below_limit", "manoeuvre_only", "not_overtake", "at_limit",
 )  # fmt: skip
+#: "pace" or "speed" after one of these is the pace kept or the road's, no wish for more ("this pace is
+#: right", "the usual pace", "the posted speed"); so is "pace with" / "speed of" ("keep pace with the traffic")
+KEPT_PACE = {"this", "same", "current", "present", "usual", "normal", "regular", "standard", "steady", "gentle",
+             "posted", "legal", "signposted", "signed", "whatever",
+             "slow", "slower", "easy", "easier", "sensible", "relaxed", "leisurely", "comfortable", "moderate",
+             "constant", "even", "calm", "calmer", "gentler", "ordinary", "safe", "safer", "reasonable"}  # fmt: skip
 #: Time to spare: no hurry, said without a speed word. Negated ("we don't have loads of time", "no
 #: time to spare") it is a hurry. Matched as phrases on the lower-cased text.
 SPARE = ("plenty of time", "loads of time", "lots of time", "heaps of time", "tons of time", "bags of time",
@@ -85,7 +98,7 @@ MANOEUVRE = ("exit", "turn-off", "turnoff", "junction", "lane", "merge", "fork",
 SPEED_NOUNS = {"limit", "limits", "trap", "traps", "camera", "cameras", "bump", "bumps", "sign", "signs",
                "check", "checks", "zone", "zones", "restriction", "restrictions"}  # fmt: skip
 #: "too <one of these>" is a complaint about speed that asks for the opposite ("too fast", "too timid").
-FAST_LITERAL = ("fast", "quick", "aggress", "sharp", "sport", "hard", "rough", "rush", "hast")
+FAST_LITERAL = ("fast", "quick", "aggress", "sharp", "sport", "hard", "rough", "rush", "hast", "risk")
 SLOW_LITERAL = ("slow", "gentl", "careful", "cautious", "timid", "soft", "calm", "sluggish", "hesitant", "polite")
 #: "slow <one of these>" describes other traffic: a complaint about being held up.
 OTHERS = {"traffic", "cars", "car", "drivers", "driver", "truck", "trucks", "lorry", "lorries", "van", "vans",
@@ -99,6 +112,9 @@ def _cues(tokens: list[str], text: str) -> tuple[list[tuple[int, str]], set[int]
     found: list[tuple[int, str]] = []
     for i, tok in enumerate(tokens):
         if tok in NOT_CUES or (tok == "speed" and i + 1 < len(tokens) and tokens[i + 1] in SPEED_NOUNS):
+            continue
+        kept = (i > 0 and tokens[i - 1] in KEPT_PACE) or (i + 1 < len(tokens) and tokens[i + 1] in ("with", "of"))
+        if tok in ("pace", "speed") and kept:
             continue
         for name, stems in _LISTS:
             if any(" " not in s and tok.startswith(s) for s in stems):
@@ -129,17 +145,21 @@ def _rhetorical_any(tokens: list[str], i: int) -> bool:
 
 
 def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
-    """(n, 15) counts (:data:`CUE_NAMES`): fast, slow, normal cues; the same negated; "too" + fast /
+    """(n, 16) counts (:data:`CUE_NAMES`): fast, slow, normal cues; the same negated; "too" + fast /
     slow cue; whether the text states a maximum speed (or keeping to the limit) and a target or
     minimum speed (:mod:`lcpersona.interpret.rules.constraints`); time to spare, plain and negated;
-    a wish to stay below the limit; a manoeuvre with no other cue; negated overtaking actions."""
+    a wish to stay below the limit; a manoeuvre with no other cue; negated overtaking actions; a wish
+    to drive at the limit or with the traffic."""
     out = np.zeros((len(texts), len(CUE_NAMES)))
     for row, raw in enumerate(texts):
         said = parse_constraints(raw)
         out[row, CUE_NAMES.index("stated_max")] = float(said.keep_to_limit or said.max_speed_kmh == said.max_speed_kmh)
         out[row, CUE_NAMES.index("stated_speed")] = float(
-            said.target_speed_kmh == said.target_speed_kmh or said.min_speed_kmh == said.min_speed_kmh
+            said.target_speed_kmh == said.target_speed_kmh
+            or said.min_speed_kmh == said.min_speed_kmh
+            or said.limit_as_min
         )
+        out[row, CUE_NAMES.index("at_limit")] = float(said.at_limit)
         text = raw.lower().replace("\u2019", "'")  # a typographic apostrophe: "don’t" is "don't"
         tokens = _TOKEN.findall(text)
         found, negated = _cues(tokens, text)
@@ -148,7 +168,8 @@ def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
             out[row, CUE_NAMES.index("not_spare" if i in negated else "spare")] += 1
         out[row, CUE_NAMES.index("not_overtake")] = float(sum(i in negated for i in _phrases(OVERTAKE, tokens, text)))
         spare = out[row, CUE_NAMES.index("spare")] + out[row, CUE_NAMES.index("not_spare")]
-        if not found and said.empty and not spare and any(t in MANOEUVRE for t in tokens):
+        bounded = said.below_limit or said.at_limit or said.limit_as_min
+        if not found and said.empty and not bounded and not spare and any(t in MANOEUVRE for t in tokens):
             out[row, CUE_NAMES.index("manoeuvre_only")] = 1.0
         question = text.rstrip().endswith("?")
         for i, name in found:

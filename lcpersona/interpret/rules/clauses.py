@@ -3,13 +3,17 @@
 A passenger who corrects themselves means the correction. :func:`standing_request` finds the last
 reversal marker ("actually", "on second thought(s)", "on reflection", "scratch that", "wait", "no
 wait", "hmm", "I take that back", "never mind", "forget (that / what I said / it)", "changed my
-mind", "change of plan", "or rather", "better yet", "scrap that", "no,") that opens a clause after an earlier
-request, and returns the text after it: that is what is classified; the reason names the marker.
+mind", "change of plan", "or rather", "better yet", "scrap that", "no,", "nah,", "correction:",
+"hold on,", "hang on,", "only joking", "I didn't mean that", "thinking about it", "come to think
+of it", "you know what,") that opens a clause after an earlier request, and returns the text after
+it: that is what is classified; the reason names the marker. A filler before the marker ("oh
+wait", "erm, actually", "okay, forget that") is part of it.
 
 A marker counts only at the start of a clause (the text's start does not count: "Actually, go
 faster" has nothing to reverse), after ``.``, ``,``, ``;``, ``!``, ``?``, a dash, an ellipsis or
 "but", and only when a request of at least two words stands before it. "Wait" and "hmm" count
-only with a pause after them ("wait, ...", "hmm ..."): "wait for a gap" is a request. A marker
+only with a pause after them ("wait, ...", "hmm ..."), and so do "hold on" and "hang on": "wait for
+a gap" and "hang on to something" are requests. A marker
 with nothing after it ("Go faster. Actually, no.", "... scratch that.") withdraws the request:
 :attr:`Clauses.withdrawn`.
 """
@@ -45,9 +49,19 @@ _MARKERS = (
     r"no\s+no",
     r"let\s+me\s+rephrase",
     r"sorry(?=\s*,)",
+    r"correction(?=\s*[,.:!;]|\s+[-–—])",
+    r"(?:hold|hang)\s+on(?=\s*[,.:!…;]|\s+[-–—])",  # "hang on to the wheel" is a request
+    r"nah(?=\s*[,.!…;]|\s+[-–—]|\s+(?:forget|scratch|scrap|never|only|just))",
+    r"(?:i\s+was\s+|i'm\s+)?(?:only|just)\s+(?:joking|kidding)",
+    r"i\s+(?:didn't|did\s+not|don't|do\s+not)\s+mean\s+(?:that|it)",
+    r"thinking\s+about\s+it",
+    r"come\s+to\s+think\s+of\s+it",
+    r"(?:but\s+)?you\s+know\s+what(?=\s*[,.!…;?]|\s+[-–—])",
 )
+#: a filler before a marker ("oh wait", "erm, actually", "okay, forget that")
+_FILLER = r"(?:(?:oh|ah|erm|um|uh|er|eh|okay|ok|right|well|hmm+)\s*,?\s+)?"
 _BOUNDARY = r"(?:[.,;!?…\n]|--?|—|–|‒|\bbut\b|\band\b\s+(?=actually))"
-_MARKER = re.compile(rf"(?:{_BOUNDARY})\s*(?P<marker>{'|'.join(_MARKERS)})\b[\s,.!?;:…\-—–‒]*", re.IGNORECASE)
+_MARKER = re.compile(rf"(?:{_BOUNDARY})\s*{_FILLER}(?P<marker>{'|'.join(_MARKERS)})\b[\s,.!?;:…\-—–‒]*", re.IGNORECASE)
 #: a marker at the start of the rest ("wait, no, speed up"; "actually I changed my mind, hurry")
 _LEADING = re.compile(rf"^\s*(?:{'|'.join(_MARKERS)})\b[\s,.!?;:…\-—–‒]*", re.IGNORECASE)
 #: a word of content (a number counts: "Keep it under 120. Actually, 100." corrects the speed)
