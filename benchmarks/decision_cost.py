@@ -8,6 +8,12 @@ the share of non-aggressive commands answered aggressive (``risky``), aggressive
 rule (lcpersona.interpret.model.decision's docstring): the largest cost whose accuracy stays within
 1 point of the best.
 
+At the shipped cost it also compares sets of restraint cues (``decision.RESTRAINT_CUES``, the signs of
+restraint that rule out an aggressive answer without a sign of pace): the shipped set and the set
+with each candidate added (a stated bound at or below the road's limit: ``stated_max``, ``at_limit``).
+The stated rule for them: the set with the fewest risky answers whose accuracy stays within 0.5
+points of the shipped set's; on a tie, the smaller set.
+
     python benchmarks/decision_cost.py [--json]
 """
 
@@ -27,6 +33,25 @@ from lcpersona.interpret.retrieval.embedder import default_embedder
 from lcpersona.interpret.rules.clauses import standing_texts
 
 COSTS = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0)
+#: restraint cues that could join decision.RESTRAINT_CUES (module docstring)
+CANDIDATES = ("stated_max", "at_limit")
+
+
+def restraint_sets() -> list[tuple[str, ...]]:
+    """The shipped restraint cues, and the shipped ones with each non-empty subset of the candidates."""
+    base = tuple(c for c in decision.RESTRAINT_CUES if c not in CANDIDATES)
+    subsets = [(), *((c,) for c in CANDIDATES), CANDIDATES]
+    return list(dict.fromkeys([tuple(decision.RESTRAINT_CUES), *(base + extra for extra in subsets)]))
+
+
+def paced(cues: np.ndarray, restraint: tuple[str, ...]) -> list[bool]:
+    """Per command: may it be answered aggressive under the restraint cues ``restraint``?"""
+    out = []
+    for row in cues:
+        named = dict(zip(CUE_NAMES, row, strict=True))
+        held = any(named[n] > 0 for n in restraint) and not any(named[n] > 0 for n in decision.PACE_CUES)
+        out.append(not held)
+    return out
 
 
 def decide_all(p: np.ndarray, classes: list[str], pace: list[bool], risky_cost: float) -> list[str]:
@@ -63,9 +88,18 @@ def run() -> dict[str, object]:
     chosen = max(r["cost"] for r in rows if r["accuracy"] >= best - 1.0)
     # the restraint rule (decision.without_pace) switched off at the shipped cost: what it buys
     no_rule = score(decide_all(p, cv.classes, [True] * len(pace), float(decision.RISKY_COST)), truth)
+    sets = []
+    for restraint in restraint_sets():
+        ok = paced(cues, restraint)
+        got = score(decide_all(p, cv.classes, ok, float(decision.RISKY_COST)), truth)
+        sets.append({"restraint": list(restraint), "restrained": ok.count(False), **got})
+    ref = next(r for r in sets if r["restraint"] == list(decision.RESTRAINT_CUES))
+    fit = [r for r in sets if r["accuracy"] >= ref["accuracy"] - 0.5]
+    pick = min(fit, key=lambda r: (r["risky_of_non_aggressive"], len(r["restraint"])))
     return {
         "n": len(items), "temperature": round(cv.temperature, 4), "rows": rows, "chosen": chosen,
         "shipped": float(decision.RISKY_COST), "without_restraint_rule": no_rule, "restrained": pace.count(False),
+        "restraint_sets": sets, "restraint_chosen": pick["restraint"],
     }  # fmt: skip
 
 
@@ -84,6 +118,11 @@ def main() -> None:
     print(f"chosen by the rule: {res['chosen']} (shipped: {res['shipped']})")
     print(f"at the shipped cost without the restraint rule ({res['restrained']} commands it restrains): "
           f"{res['without_restraint_rule']}")  # fmt: skip
+    for r in res["restraint_sets"]:  # type: ignore[attr-defined]
+        print(f"restraint {'+'.join(r['restraint'])} ({r['restrained']} restrained): "
+              f"accuracy {r['accuracy']:5.1f} %  risky {r['risky_of_non_aggressive']:4.1f} %  "
+              f"aggressive recall {r['aggressive_recall']:5.1f} %")  # fmt: skip
+    print(f"restraint cues chosen by the rule: {res['restraint_chosen']} (shipped: {list(decision.RESTRAINT_CUES)})")
 
 
 if __name__ == "__main__":

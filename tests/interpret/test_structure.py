@@ -495,6 +495,8 @@ def test_speeds_in_words_the_limits_number_again_and_the_commands_unit(
         ("You're a little under the limit, nudge it up.", False, False, False),
         ("Keep it a little under the limit.", False, True, False),
         ("You don't have to drive at the limit.", False, True, False),
+        ("No need to go anywhere near the speed limit.", False, True, False),
+        ("Don't even get close to the limit.", False, True, False),
         ("Just under the speed of the traffic, please.", False, True, False),
         # the limit as a floor: a wish for pace
         ("Don't dip below the limit at all.", False, False, True),
@@ -540,6 +542,25 @@ def _cue(text: str, name: str) -> float:
         ("Keep the pace up.", "Keep pace with the traffic.", "fast"),
         ("Merge with some urgency.", "Merge with some care.", "fast"),
         ("Keep the lane changes gradual.", "Keep the lane changes.", "slow"),
+        ("Keep the pace up.", "Keep the pace we had.", "fast"),
+        # hurry phrases; "on time" after "short" is no normal cue
+        ("We're short on time.", "We're on time.", "fast"),
+        ("We're on time.", "We're short on time.", "normal"),
+        ("Beat the lights.", "Beat the eggs.", "fast"),
+        ("Get round this lot.", "Get this lot.", "fast"),
+        # a gap to wait for or leave is restraint, negated it asks for pace
+        ("Wait for a big gap.", "Go for a big gap.", "slow"),
+        ("There's a huge gap, wait for a bigger one.", "There's a huge gap, take it.", "slow"),
+        ("No need to leave such a big gap.", "No need to leave such a van.", "not_slow"),
+        ("Don't be shy about it.", "Don't be about it.", "not_slow"),
+        # being thrown about and "a little quick for me" are complaints, negated or not
+        ("I don't want to be thrown around.", "I don't want to be around.", "too_fast"),
+        ("It's a little quick for me.", "It's a little quick.", "too_fast"),
+        # getting ahead, negated, is a negated overtaking action
+        ("Don't try to get ahead of it.", "Don't try to get out of it.", "not_overtake"),
+        ("Don't squeeze into that gap.", "Don't look into that gap.", "not_overtake"),
+        # a postponement is time to spare
+        ("The appointment was pushed to four.", "The appointment was at four.", "spare"),
     ],
 )
 def test_structure_cues_in_minimal_pairs(with_it: str, without: str, name: str) -> None:

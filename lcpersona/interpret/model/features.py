@@ -23,7 +23,9 @@ with the flow", "the limit's 100, so 100 is fine") is a count of its own; a limi
 "sit behind", "let them pass", "the slow lane") are slow cues and phrases of pace ("foot down", "get
 a move on", "take that gap", "the fast lane", "miss my flight") fast ones, negated like any other
 cue; being held up ("don't let the bus hold us up") is a complaint of slowness like "dawdling", and
-"too risky" one of risk, like "too fast".
+"too risky" one of risk, like "too fast", as is being thrown about ("I don't want to be thrown
+around", negated or not); so is a degree of a speed word for the passenger ("a little
+quick for me").
 """
 
 from __future__ import annotations
@@ -44,7 +46,9 @@ FAST = ("aggress", "agress", "sport", "fast", "quick", "speed", "hurr", "rush", 
         "floor", "push", "hard", "risk", "bold", "swift", "pace", "step on", "move it", "energ", "lively", "punch",
         "thrill", "excit", "adrenalin", "flat out", "foot down", "get a move on", "get a shift on", "go for it",
         "take the gap", "take that gap", "go for the gap", "go for that gap", "gun it", "hit the gas", "chop chop",
-        "fast lane", "outside lane", "get past", "miss my", "miss our", "miss the", "urgenc")  # fmt: skip
+        "fast lane", "outside lane", "get past", "miss my", "miss our", "miss the", "urgenc", "short on time",
+        "short of time", "pressed for time", "tight on time", "running out of time", "behind schedule", "get round",
+        "beat the lights", "race the lights", "jump the lights")  # fmt: skip
 #: Words for driving too slowly: a complaint whether or not negated ("you're dawdling", "don't
 #: dawdle", "no need to tiptoe around" all ask for more pace): counted as ``too_slow``.
 DAWDLE = ("timid", "sluggish", "snail", "crawl", "dawdl", "tiptoe", "hesitant", "hang about", "hanging about",
@@ -56,12 +60,17 @@ SLOW = ("slow", "careful", "caution", "cautious", "gentl", "calm", "smooth", "so
         "tone it down", "chill", "hurt", "injur", "surgery", "pain", "lazi", "lazy", "leisur", "hold back",
         "holding back", "hang back", "sit behind", "stay behind", "let them go", "let them pass", "let them past",
         "let everyone pass", "let everyone else pass", "keep well back", "drop back", "back off", "slow lane",
-        "inside lane", "gradual", "unhurried", "unrushed")  # fmt: skip
+        "inside lane", "gradual", "unhurried", "unrushed", "carsick", "shy", "polite", "courteous", "leave a big gap",
+        "such a big gap", "such big gaps", "such huge gaps", "bigger gap", "safe gap", "perfect gap", "wait for a",
+        "waited for a", "waiting for a")  # fmt: skip
+#: Being thrown about: a complaint of rough driving whether or not negated ("I don't want to be thrown
+#: around" asks for gentleness): counted as ``too_fast``.
+ROUGH = ("thrown around", "thrown about", "throw us round", "throw us around", "throwing us around", "chucked about")
 NORMAL = ("normal", "regular", "standard", "usual", "default", "moderat", "balanc", "average", "typical",
           "ordinar", "middle", "medium", "in between", "routine", "as always", "everyday", "on time", "on schedule",
           "sensibl", "reasonabl", "steady", "cruis", "unremarkabl", "unexceptional")  # fmt: skip
 #: Words that start like a cue but name no speed or care ("hardly", "later", "east", "painting").
-NOT_CUES = {"hardly", "hardware", "later", "lately", "latest", "latex", "rack", "racks", "racket", "rackets",
+NOT_CUES = {"pushed", "hardly", "hardware", "later", "lately", "latest", "latex", "rack", "racks", "racket", "rackets",
             "east", "eastern", "easter", "eastbound", "easily", "paint", "paints", "painting", "paintings",
             "painter", "napkin", "napkins", "scarf", "scarves", "software", "terrific", "icon", "icons"}  # fmt: skip
 CUE_NAMES: tuple[str, ...] = (
@@ -83,10 +92,11 @@ SPARE = ("plenty of time", "loads of time", "lots of time", "heaps of time", "to
          "isn't until", "is not until", "not until", "nobody's waiting", "no one's waiting", "nobody is waiting",
          "no one is waiting", "nobody's expecting", "no one's expecting", "can afford to", "take your time",
          "take our time", "hours to spare", "in no rush", "in no hurry", "don't need to be anywhere",
-         "not expected until", "moved to later", "moved to tomorrow", "moved back")  # fmt: skip
+         "not expected until", "moved to later", "moved to tomorrow", "moved back", "pushed to")  # fmt: skip
 #: Overtaking actions: counted only when negated ("no overtaking", "we don't need to get past him");
 #: un-negated, a manoeuvre names no style by itself ("overtake the truck when there's a gap").
 OVERTAKE = ("overtake", "overtakes", "overtaking", "overtaken", "pass", "passing", "get past", "getting past",
+            "get ahead", "getting ahead", "squeeze into",
             "keep up", "keeping up", "chase", "chasing", "weave", "weaving", "cut in", "cutting in",
             "squeeze in", "push in", "tailgate", "tailgating")  # fmt: skip
 #: Words of a route, a manoeuvre or a drive mode: with no other cue, the command names no style. (Overtaking
@@ -104,8 +114,12 @@ SLOW_LITERAL = ("slow", "gentl", "careful", "cautious", "timid", "soft", "calm",
 OTHERS = {"traffic", "cars", "car", "drivers", "driver", "truck", "trucks", "lorry", "lorries", "van", "vans",
           "vehicles", "people", "guy", "guys", "ones", "bus", "buses", "caravan", "tractor"}  # fmt: skip
 
+#: "<one of these> quick for me" is a complaint like "too quick"
+DEGREE_FOR_ME = {"bit", "little", "touch", "tad", "rather", "quite", "somewhat", "very", "way", "far"}
 _TOKEN = re.compile(r"[a-z']+|[,.!?;]")
-_LISTS = (("dawdle", DAWDLE), ("fast", FAST), ("slow", SLOW), ("normal", NORMAL))
+_LISTS = (("dawdle", DAWDLE), ("rough", ROUGH), ("fast", FAST), ("slow", SLOW), ("normal", NORMAL))
+#: "on time" after one of these is no normal cue ("we're short on time")
+_NOT_ON_TIME = ("short ", "tight ", "pushed for ")
 
 
 def _cues(tokens: list[str], text: str) -> tuple[list[tuple[int, str]], set[int]]:
@@ -113,7 +127,7 @@ def _cues(tokens: list[str], text: str) -> tuple[list[tuple[int, str]], set[int]
     for i, tok in enumerate(tokens):
         if tok in NOT_CUES or (tok == "speed" and i + 1 < len(tokens) and tokens[i + 1] in SPEED_NOUNS):
             continue
-        kept = (i > 0 and tokens[i - 1] in KEPT_PACE) or (i + 1 < len(tokens) and tokens[i + 1] in ("with", "of"))
+        kept = (i > 0 and tokens[i - 1] in KEPT_PACE) or (i + 1 < len(tokens) and tokens[i + 1] in ("with", "of", "we"))
         if tok in ("pace", "speed") and kept:
             continue
         for name, stems in _LISTS:
@@ -124,6 +138,8 @@ def _cues(tokens: list[str], text: str) -> tuple[list[tuple[int, str]], set[int]
         for s in stems:
             if " " in s:
                 for m in re.finditer(re.escape(s), text):
+                    if s == "on time" and text[: m.start()].endswith(_NOT_ON_TIME):
+                        continue
                     found.append((len(_TOKEN.findall(text[: m.start()])), name))
     return found, negated_positions(tokens)
 
@@ -142,6 +158,14 @@ def _rhetorical_any(tokens: list[str], i: int) -> bool:
     carefully")."""
     prev = tokens[max(i - 2, 0) : i]
     return bool(prev) and (prev[-1] == "any" or prev == ["any", "more"])
+
+
+def _for_me(tokens: list[str], i: int) -> bool:
+    """Token ``i`` is a degree of a speed word for a passenger: "a little quick for me", "a bit fast for us"
+    (a complaint, like "too quick")."""
+    before = tokens[i - 1] if i > 0 else ""
+    after = tokens[i + 1 : i + 3]
+    return before in DEGREE_FOR_ME and len(after) == 2 and after[0] == "for" and after[1] in ("me", "us", "my", "the")
 
 
 def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
@@ -174,11 +198,11 @@ def cue_features(texts: Sequence[str]) -> npt.NDArray[np.float64]:
         question = text.rstrip().endswith("?")
         for i, name in found:
             tok = tokens[i] if i < len(tokens) else ""
-            too = i > 0 and tokens[i - 1] == "too" and i not in negated
+            too = (i > 0 and tokens[i - 1] == "too" and i not in negated) or _for_me(tokens, i)
             # the sarcastic "could you go any slower?"; "can you go any faster?" is read as the request it
             # usually is, and "don't go any slower" is a negated request
             rhetorical = question and i not in negated and _rhetorical_any(tokens, i) and tok.startswith(SLOW_LITERAL)
-            if too and tok.startswith(FAST_LITERAL):
+            if (too and tok.startswith(FAST_LITERAL)) or name == "rough":
                 out[row, CUE_NAMES.index("too_fast")] += 1
             elif (
                 name == "dawdle"

@@ -15,8 +15,11 @@ limit", "the limit", "the posted speed", "what the sign says" without a number i
 ``at_limit`` is a wish to drive at the road's limit or with the traffic, neither above nor below
 it: keeping to the limit, going with the flow ("with the flow", "keep pace with the traffic",
 "match everyone else"), or a stated speed equal to the stated limit ("the limit's 100, so 100 is
-fine", "it's a 50 zone, so 50 it is": the limit's number said again is the target). A limit stated
-as a floor ("don't dip below the limit") is ``limit_as_min``, a wish for pace, not ``at_limit``.
+fine", "it's a 50 zone, so 50 it is": the limit's number said again is the target); not a command
+that states a number of its own beside the limit ("do 80, whatever the limit is") or describes a
+speed below it ("the limit's 100 and we're at 80"). A limit stated as a floor or a goal to reach
+("don't dip below the limit", "get us up to the limit", "every bit of the limit", "max legal speed")
+is ``limit_as_min``, a wish for pace, not ``at_limit``.
 
 Where the command says what the road's limit is ("the limit's 120", "in a 100 zone", "the signs say
 80") that is ``stated_limit_kmh``, and a wish below the limit is ``below_limit``: a stated maximum or
@@ -137,10 +140,13 @@ _FLOW = re.compile(
     r"\bwhatever (?:everyone|everybody)(?: else)? is doing\b|\blike (?:everyone|everybody) else\b",
     re.IGNORECASE,
 )
-#: the limit as a floor: "don't dip below the limit", "never under the speed limit"
+#: the limit as a floor or a goal to reach: "don't dip below the limit", "get us up to the limit", "use
+#: every bit of the limit", "max legal speed"
 _LIMIT_AS_MIN = re.compile(
-    r"(?:\b(?:not|never|no)|n't)\s+(?:[a-z]+\s+){0,2}(?:below|under|beneath|less than|slower than)\s+"
-    r"(?:the\s+)?(?:posted\s+|legal\s+|speed\s+)?limit\b",
+    r"(?:(?:\b(?:not|never|no)|n't)\s+(?:[a-z]+\s+){0,2}(?:below|under|beneath|less than|slower than)\s+|"
+    r"\b(?:up\s+to|reach|every\s+(?:single\s+)?(?:bit|kilomet(?:er|re)|mile)\s+of|all\s+of|any\s+of|the\s+whole|"
+    r"the\s+full|pinned\s+(?:at|to|on))\s+)"
+    r"(?:the\s+)?(?:posted\s+|legal\s+|speed\s+|signposted\s+)?(?:limit|maximum)\b|\bmax(?:imum)?\s+legal\s+speed\b",
     re.IGNORECASE,
 )
 #: the road's limit as the command states it ("the limit's 120", "a 100 zone", "the signs say 80 mph")
@@ -163,9 +169,13 @@ _DEGREE_BELOW = re.compile(
     r"(?:the\s+)?(?:speed\s+of\s+the\s+)?traffic|everyone)"
     r"|(?:\bno\s+need|n't\s+(?:have|need))\s+to\s+(?:drive|go|do|sit|be)\s+(?:right\s+)?(?:at|on)\s+the\s+"
     r"(?:speed\s+)?limit"
-    r"|\b(?:nowhere\s+near|not\s+anywhere\s+near|not\s+(?:even\s+)?(?:close\s+to|near))\s+(?:the\s+)?"
+    r"|\b(?:nowhere\s+near|not\s+anywhere\s+near|not\s+(?:even\s+)?(?:close\s+to|near)|"
+    r"(?:no\s+need|n't\s+(?:need|have))\s+to\s+(?:go|get|be|drive)\s+anywhere\s+near)\s+(?:the\s+)?"
+    r"(?:\d|(?:posted\s+|legal\s+|speed\s+|signed\s+)?limit)"
+    r"|n't\s+(?:even\s+)?(?:get|go|come)\s+(?:close\s+to|near)\s+(?:the\s+)?"
     r"(?:\d|(?:posted\s+|legal\s+|speed\s+|signed\s+)?limit)"
     r"|\beven\s+(?:if|though)\s+the\s+(?:speed\s+)?limit(?:'s|\s+is)\s+(?:higher|more|faster)"
+    r"|\b(?:under|below)\s+(?:the\s+)?(?:posted\s+|legal\s+|speed\s+)?limit\s+by\s+(?:a|some|\d|ten|five)"
     r"|\b(?:a\s+good\s+|about\s+|around\s+|some\s+)?(?:\d{1,2}|five|ten|fifteen|a\s+few|a\s+couple(?:\s+of)?)\s*"
     r"(?:km/h|kph|k|mph|clicks|miles\s+an\s+hour)?\s+(?:under|below|beneath|less\s+than|slower\s+than)\s+"
     r"(?:the\s+|what(?:'s|\s+is)?\s+(?:the\s+signs?\s+says?|allowed|posted)|what\s+we're\s+allowed)",
@@ -194,7 +204,8 @@ class SpeedConstraints:
         stated_limit_kmh: the road's limit as the command states it ("the limit's 120").
         below_limit: the wish is to stay below the road's limit (module docstring).
         at_limit: the wish is to drive at the road's limit or with the traffic (module docstring).
-        limit_as_min: the road's limit is stated as a floor ("don't dip below the limit").
+        limit_as_min: the road's limit is stated as a floor or a goal ("don't dip below the limit",
+            "get us up to the limit").
         spans: the text of each speed read (for the explanation).
     """
 
@@ -335,6 +346,7 @@ def parse_constraints(text: str) -> SpeedConstraints:
     road, road_spans = _road_limit(text, mph_default)
     found: dict[str, float] = {}
     spans: list[str] = []
+    described = [float(m.group(1)) for m in re.finditer(_NUM, text) if _DESCRIBED_BEFORE.search(text[: m.start()])]
     for m in re.finditer(_NUM, text):
         in_road = any(a <= m.start() < b for a, b in road_spans)
         got = _speed_at(text, m, mph_default, bare_target=not math.isnan(road) and not in_road)
@@ -350,10 +362,10 @@ def parse_constraints(text: str) -> SpeedConstraints:
     above = _above_limit(text)
     limit = bool(_LIMIT.search(text)) and not above and "max" not in found and not as_min
     wished = [v for k, v in found.items() if k in ("max", "target") and not math.isclose(v, road)]
-    described = [
-        bool(_DESCRIBED_END.search(text[max(0, d.start() - 24) : d.start()])) for d in _DEGREE_BELOW.finditer(text)
-    ]
-    degree = not all(described)
+    told = [bool(_DESCRIBED_END.search(text[max(0, d.start() - 24) : d.start()])) for d in _DEGREE_BELOW.finditer(text)]
+    degree = not all(told)
+    # a speed described below the road's limit ("the limit's 100 and we're at 80") asks for no limit kept
+    slower = any(told) or any(v * (KMH_PER_MPH if mph_default else 1.0) < road - BELOW_LIMIT_KMH for v in described)
     below = degree or any(v <= road - BELOW_LIMIT_KMH for v in wished)
     at_road = any(math.isclose(v, road) for k, v in found.items() if k in ("max", "target"))
     flow = bool(_FLOW.search(text))
@@ -364,7 +376,7 @@ def parse_constraints(text: str) -> SpeedConstraints:
         keep_to_limit=limit and not degree,
         stated_limit_kmh=road,
         below_limit=below,
-        at_limit=(limit or flow or at_road) and not below and not as_min and not above and not any(described),
+        at_limit=((limit and not wished) or flow or at_road) and not (below or as_min or above or slower),
         limit_as_min=as_min,
         spans=tuple(spans),
     )
