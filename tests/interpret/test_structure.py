@@ -457,6 +457,8 @@ def test_spelled_numbers_become_digits(text: str, digits: str) -> None:
     ("text", "max_", "target", "road"),
     [
         ("Keep her at sixty.", NAN, 60.0, NAN),
+        ("Hang on, 80 is plenty.", NAN, 80.0, NAN),
+        ("Hang on, 80 people is plenty.", NAN, NAN, NAN),
         ("No more than seventy, please.", 70.0, NAN, NAN),
         # the road's limit said again is the target; a second bare number beside a stated limit is the wish
         ("The limit's 100, so 100 is fine.", NAN, 100.0, 100.0),
@@ -491,6 +493,8 @@ def test_speeds_in_words_the_limits_number_again_and_the_commands_unit(
         # a bound by an amount is below; the same bound described is not, nor a wish at all
         ("Ten under the limit, please.", False, True, False),
         ("We're ten under the limit, bring it up.", False, False, False),
+        ("Don't sit ten under the limit, get up to it.", False, False, True),
+        ("Sit ten under the limit, it's icy.", False, True, False),
         ("Keep it a good bit under what the signs say.", False, True, False),
         ("You're a little under the limit, nudge it up.", False, False, False),
         ("Keep it a little under the limit.", False, True, False),
@@ -500,6 +504,8 @@ def test_speeds_in_words_the_limits_number_again_and_the_commands_unit(
         ("Just under the speed of the traffic, please.", False, True, False),
         # the limit as a floor: a wish for pace
         ("Don't dip below the limit at all.", False, False, True),
+        ("Get us up to the limit, we're late.", False, False, True),
+        ("Don't go right up to the limit, stay under.", False, True, False),
         ("Don't go over the limit at all.", True, False, False),
     ],
 )

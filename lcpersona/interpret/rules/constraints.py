@@ -19,7 +19,9 @@ fine", "it's a 50 zone, so 50 it is": the limit's number said again is the targe
 that states a number of its own beside the limit ("do 80, whatever the limit is") or describes a
 speed below it ("the limit's 100 and we're at 80"). A limit stated as a floor or a goal to reach
 ("don't dip below the limit", "get us up to the limit", "every bit of the limit", "max legal speed")
-is ``limit_as_min``, a wish for pace, not ``at_limit``.
+is ``limit_as_min``, a wish for pace, not ``at_limit``; the goal negated ("don't go right up to the
+limit") is a wish to stay below it. A bare number followed by "is plenty", "is enough" or "will do"
+is a target ("80 is plenty").
 
 Where the command says what the road's limit is ("the limit's 120", "in a 100 zone", "the signs say
 80") that is ``stated_limit_kmh``, and a wish below the limit is ``below_limit``: a stated maximum or
@@ -27,7 +29,8 @@ target at least :data:`BELOW_LIMIT_KMH` under the stated limit ("the limit's 120
 100"), a bound with a degree word ("well under 100", "a little below the limit", "nowhere near the
 limit"), a bound by an amount ("ten under the limit", "a good twenty below the posted speed") or
 "even if the limit is higher". A bound someone describes ("we're a little under the limit", "you're
-twenty under what's allowed") is no wish to stay below it. Keeping to the limit is a normal wish; staying below it is
+twenty under what's allowed") or negates ("don't sit ten under the limit") is no wish to stay below
+it. Keeping to the limit is a normal wish; staying below it is
 a careful one, and neither asks for speed.
 
 :meth:`SpeedConstraints.reference` turns them into the planner's reference speed, always capped at
@@ -142,11 +145,23 @@ _FLOW = re.compile(
 )
 #: the limit as a floor or a goal to reach: "don't dip below the limit", "get us up to the limit", "use
 #: every bit of the limit", "max legal speed"
-_LIMIT_AS_MIN = re.compile(
-    r"(?:(?:\b(?:not|never|no)|n't)\s+(?:[a-z]+\s+){0,2}(?:below|under|beneath|less than|slower than)\s+|"
+_LIMIT_FLOOR = re.compile(
+    r"(?:\b(?:not|never|no)|n't)\s+(?:[a-z]+\s+){0,2}(?:below|under|beneath|less than|slower than)\s+"
+    r"(?:the\s+)?(?:posted\s+|legal\s+|speed\s+|signposted\s+)?(?:limit|maximum)\b",
+    re.IGNORECASE,
+)
+_LIMIT_GOAL = re.compile(
     r"\b(?:up\s+to|reach|every\s+(?:single\s+)?(?:bit|kilomet(?:er|re)|mile)\s+of|all\s+of|any\s+of|the\s+whole|"
-    r"the\s+full|pinned\s+(?:at|to|on))\s+)"
+    r"the\s+full|pinned\s+(?:at|to|on))\s+"
     r"(?:the\s+)?(?:posted\s+|legal\s+|speed\s+|signposted\s+)?(?:limit|maximum)\b|\bmax(?:imum)?\s+legal\s+speed\b",
+    re.IGNORECASE,
+)
+#: a negated goal is a wish to stay below: "don't go right up to the limit"
+_NEGATED_END = re.compile(r"(?:\b(?:not|never)|n't)\s+(?:[a-z]+\s+){0,3}$", re.IGNORECASE)
+#: after a bare number, words that make it the wish: "80 is plenty", "90 will do" (not "is fine": "moreover
+#: 90 is fine" states no speed)
+_TARGET_AFTER = re.compile(
+    r"\s*(?:(?:is|'s)\s+(?:plenty|enough|quick\s+enough|fast\s+enough)|will\s+do|would\s+do|should\s+do)\b",
     re.IGNORECASE,
 )
 #: the road's limit as the command states it ("the limit's 120", "a 100 zone", "the signs say 80 mph")
@@ -181,9 +196,11 @@ _DEGREE_BELOW = re.compile(
     r"(?:the\s+|what(?:'s|\s+is)?\s+(?:the\s+signs?\s+says?|allowed|posted)|what\s+we're\s+allowed)",
     re.IGNORECASE,
 )
-#: a bound someone describes, not one asked for ("we're a little under the limit")
+#: a bound someone describes or negates, not one asked for ("we're a little under the limit", "don't sit
+#: ten under the limit")
 _DESCRIBED_END = re.compile(
-    r"(?:\b(?:we're|we\s+are|you're|you\s+are|it's|we've\s+been|you've\s+been|currently|still|only)|\bstill)\s*$",
+    r"(?:\b(?:we're|we\s+are|you're|you\s+are|it's|we've\s+been|you've\s+been|currently|still|only)|\bstill)\s*$"
+    r"|(?:\b(?:not|never)|n't)\s+(?:[a-z]+\s+){0,2}$",
     re.IGNORECASE,
 )
 _ABOVE_LIMIT = re.compile(
@@ -332,7 +349,7 @@ def _speed_at(
         kind = "max"
     elif _MIN_AFTER.match(rest) or _MIN_BEFORE.search(before):
         kind = "min"
-    elif unit is not None or _TARGET_BEFORE.search(before) or bare_target:
+    elif unit is not None or _TARGET_BEFORE.search(before) or _TARGET_AFTER.match(rest) or bare_target:
         kind = "target"
     else:
         return None  # a bare number without a speed word: not read as a speed
@@ -358,12 +375,13 @@ def parse_constraints(text: str) -> SpeedConstraints:
         found[kind] = kmh
         unit = _UNIT.match(text, m.end())
         spans.append(f"{kind} {text[m.start() : unit.end() if unit else m.end()].strip()}")
-    as_min = bool(_LIMIT_AS_MIN.search(text))
+    goals = [bool(_NEGATED_END.search(text[max(0, g.start() - 40) : g.start()])) for g in _LIMIT_GOAL.finditer(text)]
+    as_min = bool(_LIMIT_FLOOR.search(text)) or not all(goals)
     above = _above_limit(text)
     limit = bool(_LIMIT.search(text)) and not above and "max" not in found and not as_min
     wished = [v for k, v in found.items() if k in ("max", "target") and not math.isclose(v, road)]
     told = [bool(_DESCRIBED_END.search(text[max(0, d.start() - 24) : d.start()])) for d in _DEGREE_BELOW.finditer(text)]
-    degree = not all(told)
+    degree = not all(told) or any(goals)
     # a speed described below the road's limit ("the limit's 100 and we're at 80") asks for no limit kept
     slower = any(told) or any(v * (KMH_PER_MPH if mph_default else 1.0) < road - BELOW_LIMIT_KMH for v in described)
     below = degree or any(v <= road - BELOW_LIMIT_KMH for v in wished)
