@@ -123,7 +123,8 @@ def text(res: dict[str, Any]) -> str:
         f"risky {r['risky_of_non_aggressive']:4.1f} %  aggressive recall {r['aggressive_recall']:5.1f} %"
         for r in res["restraint_sets"]
     ]
-    lines.append(f"restraint cues chosen by the rule: {res['restraint_chosen']} (shipped: {list(decision.RESTRAINT_CUES)})")
+    shipped = list(decision.RESTRAINT_CUES)
+    lines.append(f"restraint cues chosen by the rule: {res['restraint_chosen']} (shipped: {shipped})")
     return "\n".join(lines)
 
 

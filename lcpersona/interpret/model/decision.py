@@ -17,7 +17,9 @@ accuracy), 2 gives 82.3 % / 7.9 %, 2.5 gives 80.6 % / 5.9 %, 3 gives 78.6 % / 5.
 78.7 % at 2, 60.9 % at 4): docs/interpretation.md. Re-measured on 2455 commands (temperature
 1.127, ``python benchmarks/decision_cost.py``, with the restraint rule below): cost 1 87.7 % / 7.8 %,
 1.5 87.8 % / 5.3 % (the best), 2 87.1 % / 3.8 %, 2.5 86.1 % / 2.9 %, 3 84.9 % / 2.7 %, 4 84.1 % /
-2.2 %; the rule still chooses 2 (aggressive recall 83.8 %).
+2.2 %; the rule still chooses 2 (aggressive recall 83.8 %). On the fourth pass's 2731 commands
+(temperature 1.017): 1 91.0 % / 6.6 %, 1.5 91.5 % / 4.0 % (the best), 2 90.9 % / 2.9 %, 2.5 90.4 % /
+2.3 %, 3 89.7 % / 1.8 %, 4 88.8 % / 1.5 %; the rule chooses 2 (aggressive recall 86.8 %).
 
 An uncertain answer never escalates: :func:`decide` with the passenger's ``current`` style keeps
 it when the decided style is riskier (aggressive over normal over conservative) and the answer's
@@ -31,7 +33,9 @@ never answered aggressive (:func:`without_pace`; ``decide(..., pace=False)``): "
 cross-validation (out-of-fold probabilities, 1633 commands): 85.9 -> 86.0 % at the decision,
 non-aggressive answered aggressive 5.2 -> 4.3 %, aggressive recall 80.4 -> 80.0 %; on 2455
 commands (``benchmarks/decision_cost.py``, 260 commands restrained): 87.5 -> 87.1 %, 4.0 -> 3.8 %,
-85.0 -> 83.8 %.
+85.0 -> 83.8 %; on 2731 (355 restrained): 91.0 -> 90.9 %, 3.0 -> 2.9 %, 87.2 -> 86.8 %. Adding a
+stated maximum or a wish at the limit to the signs of restraint buys no fewer risky answers there
+(2.9 % with either), so neither is one.
 """
 
 from __future__ import annotations
