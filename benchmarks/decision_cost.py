@@ -47,14 +47,9 @@ def restraint_sets() -> list[tuple[str, ...]]:
     return list(dict.fromkeys([tuple(decision.RESTRAINT_CUES), *(base + extra for extra in subsets)]))
 
 
-def paced(cues: np.ndarray, restraint: tuple[str, ...]) -> list[bool]:
+def paced(cues: np.ndarray, restraint: tuple[str, ...] = decision.RESTRAINT_CUES) -> list[bool]:
     """Per command: may it be answered aggressive under the restraint cues ``restraint``?"""
-    out = []
-    for row in cues:
-        named = dict(zip(CUE_NAMES, row, strict=True))
-        held = any(named[n] > 0 for n in restraint) and not any(named[n] > 0 for n in decision.PACE_CUES)
-        out.append(not held)
-    return out
+    return [not decision.without_pace(dict(zip(CUE_NAMES, row, strict=True)), restraint) for row in cues]
 
 
 def decide_all(p: np.ndarray, classes: list[str], pace: list[bool], risky_cost: float) -> list[str]:
@@ -84,7 +79,7 @@ def run() -> dict[str, Any]:
     cv = grouped_cv(items, vectors, tune=True)
     p = temperature_scale(cv.probabilities, cv.temperature)
     cues = cue_features(standing_texts([c.text for c in items]))
-    pace = [not decision.without_pace(dict(zip(CUE_NAMES, row, strict=True))) for row in cues]
+    pace = paced(cues)
     truth = [cv.classes[k] for k in cv.labels]
     rows = [{"cost": cost, **score(decide_all(p, cv.classes, pace, cost), truth)} for cost in COSTS]
     best = max(r["accuracy"] for r in rows)

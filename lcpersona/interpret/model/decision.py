@@ -75,10 +75,10 @@ def expected_cost(p: npt.ArrayLike, classes: Sequence[str] = _CLASSES) -> npt.ND
     return np.asarray(np.asarray(p, dtype=float) @ cost, dtype=np.float64)
 
 
-def without_pace(cues: Mapping[str, float]) -> bool:
-    """Whether a command's cue counts (by name) hold a sign of restraint and none of pace (module
-    docstring)."""
-    return any(cues[n] > 0 for n in RESTRAINT_CUES) and not any(cues[n] > 0 for n in PACE_CUES)
+def without_pace(cues: Mapping[str, float], restraint: Sequence[str] = RESTRAINT_CUES) -> bool:
+    """Whether a command's cue counts (by name) hold a sign of restraint (one of ``restraint``) and
+    none of pace (module docstring)."""
+    return any(cues[n] > 0 for n in restraint) and not any(cues[n] > 0 for n in PACE_CUES)
 
 
 def decide(
