@@ -7,6 +7,7 @@ whose lane the planned path occupies when the ego would reach them.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from dataclasses import dataclass
@@ -96,7 +97,7 @@ def _lerp3(x: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray, q: float)
         return float(a[0]), float(b[0]), float(c[0])
     if q >= x[-1]:
         return float(a[-1]), float(b[-1]), float(c[-1])
-    i = int(np.searchsorted(x, q)) - 1
+    i = bisect.bisect_left(x, q) - 1  # np.searchsorted's index, without its call overhead for one value
     w = (q - x[i]) / (x[i + 1] - x[i])
     return (
         float(a[i] + w * (a[i + 1] - a[i])),

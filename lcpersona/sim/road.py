@@ -132,6 +132,11 @@ class PolylineLine:
         self._kappa = kappa
         self._hint = 0
         self._segments = len(dx)
+        # the same knots as Python floats, for the per-step scalar calls (to_sl, heading, to_xy):
+        # indexing a list is several times faster than indexing an array, with the same doubles
+        self._xl, self._yl = self.x.tolist(), self.y.tolist()
+        self._txl, self._tyl = self._tx.tolist(), self._ty.tolist()
+        self._thl = th.tolist()
 
     @classmethod
     def from_arcs(
@@ -171,14 +176,14 @@ class PolylineLine:
     def to_xy(self, s: float, l: float) -> tuple[float, float]:
         i, u = self._locate(s)
         th = self.heading(s)
-        px = self.x[i] + u * self._tx[i]
-        py = self.y[i] + u * self._ty[i]
+        px = self._xl[i] + u * self._txl[i]
+        py = self._yl[i] + u * self._tyl[i]
         return float(px - l * math.sin(th)), float(py + l * math.cos(th))
 
     def to_sl(self, x: float, y: float) -> tuple[float, float]:
         i = self._hint
         last = self._segments - 1
-        xs, ys, tx, ty = self.x, self.y, self._tx, self._ty
+        xs, ys, tx, ty = self._xl, self._yl, self._txl, self._tyl
         # walk from the last answer to the segment whose span contains the point's projection
         for _ in range(self._segments + 1):
             u = (x - xs[i]) * tx[i] + (y - ys[i]) * ty[i]
@@ -249,10 +254,11 @@ class PolylineLine:
         return self._headings(np.asarray(s, dtype=np.float64))
 
     def heading(self, s: float) -> float:
-        q = min(max(s / POLYLINE_DS, 0.0), float(len(self._theta) - 1))
-        i = min(int(q), len(self._theta) - 2)
+        th = self._thl
+        q = min(max(s / POLYLINE_DS, 0.0), float(len(th) - 1))
+        i = min(int(q), len(th) - 2)
         w = q - i
-        return float(self._theta[i] + w * (self._theta[i + 1] - self._theta[i]))
+        return float(th[i] + w * (th[i + 1] - th[i]))
 
     def curvature(self, s: float) -> float:
         if s < 0.0 or s > self.length:

@@ -311,37 +311,43 @@ class SumoTraffic(SumoProcess):
         snaps: list[VehicleSnapshot] = []
         accel: dict[str, float] = {}
         last_l: dict[str, tuple[float, float]] = {}
+        # per vehicle in Python floats (the same doubles; a list is indexed faster than an array)
+        s_list, l_list, ang_list = s_arr.tolist(), l_arr.tolist(), ang.tolist()
+        len_list, wid_list = length.tolist(), width.tolist()
+        upstream, off_route, heading, seen = self.route.upstream, self.route.off_route, self.ref.heading, self._last_l
+        var_lane, var_accel, var_speed = c.VAR_LANE_ID, c.VAR_ACCELERATION, c.VAR_SPEED
         for k, vid in enumerate(ids):
-            s, l = float(s_arr[k]), float(l_arr[k])
-            up = self.route.upstream.get(res[vid][c.VAR_LANE_ID])
+            r = res[vid]
+            s, l = s_list[k], l_list[k]
+            up = upstream.get(r[var_lane])
             if up is not None:  # on the carriageway before the road's start: by its SUMO lane
-                s = up[1] + float(res[vid][c.VAR_LANEPOSITION]) - 0.5 * float(length[k])
-                l = self.road.lane_center(up[0]) + float(res[vid][c.VAR_LANEPOSITION_LAT])
+                s = up[1] + float(r[c.VAR_LANEPOSITION]) - 0.5 * len_list[k]
+                l = self.road.lane_center(up[0]) + float(r[c.VAR_LANEPOSITION_LAT])
             if not (lo_edge - LATERAL_REACH <= l <= hi_edge + LATERAL_REACH):
                 continue
             # its heading against the road's (before the road's start: along its lane)
-            dpsi = _wrap(float(ang[k]) - self.ref.heading(s)) if up is None else 0.0
-            if res[vid][c.VAR_LANE_ID] in self.route.off_route:
+            dpsi = _wrap(ang_list[k] - heading(s)) if up is None else 0.0
+            if r[var_lane] in off_route:
                 # on another road: a ramp beside the carriageway (beside it whatever its position says,
                 # until SUMO moves it on), or one that crosses it (an overpass: not there at all)
                 if abs(dpsi) > OFF_ROUTE_HEADING:
                     continue
-                l = min(l, lo_edge - 0.5 * float(width[k]) - OFF_ROUTE_CLEARANCE)
+                l = min(l, lo_edge - 0.5 * wid_list[k] - OFF_ROUTE_CLEARANCE)
             if not (ego_s - PERCEPTION_BEHIND <= s <= ego_s + PERCEPTION_RADIUS):
                 continue
-            prev = self._last_l.get(vid)
-            raw = 0.0 if prev is None else float(np.clip((l - prev[0]) / SUMO_STEP, -MAX_DL, MAX_DL))
+            prev = seen.get(vid)
+            raw = 0.0 if prev is None else min(max((l - prev[0]) / SUMO_STEP, -MAX_DL), MAX_DL)
             rate = raw if prev is None else DL_SMOOTHING * raw + (1.0 - DL_SMOOTHING) * prev[1]
             last_l[vid] = (l, rate)
             # below MIN_DL it is the lane shapes' wiggle against the reference line, not a lane change
             dl = rate if abs(rate) >= MIN_DL else 0.0
-            accel[vid] = float(res[vid][c.VAR_ACCELERATION])
+            accel[vid] = a_k = float(r[var_accel])
             # the footprint's extent along and across the road: a vehicle at an angle to it (a slow
             # lane change, a merge) reaches further sideways than its width
             cos_d, sin_d = abs(math.cos(dpsi)), abs(math.sin(dpsi))
-            along = float(length[k]) * cos_d + float(width[k]) * sin_d
-            across = float(width[k]) * cos_d + float(length[k]) * sin_d
-            snaps.append(VehicleSnapshot(vid, s, l, float(res[vid][c.VAR_SPEED]), along, across, dl, accel[vid]))
+            along = len_list[k] * cos_d + wid_list[k] * sin_d
+            across = wid_list[k] * cos_d + len_list[k] * sin_d
+            snaps.append(VehicleSnapshot(vid, s, l, float(r[var_speed]), along, across, dl, a_k))
         self._snaps = snaps
         self._accel = accel
         self._last_l = last_l
@@ -475,8 +481,10 @@ class SumoTraffic(SumoProcess):
         mine = box_corners(cx, cy, ego.yaw, self.ego.length, self.ego.width)
         if len(self._box_ids):
             centre = self._boxes.mean(axis=1)
-            near = (np.abs(centre[:, 0] - cx) < COLLISION_CHECK) & (np.abs(centre[:, 1] - cy) < COLLISION_CHECK)
-            for k in np.flatnonzero(near & boxes_overlap(mine[None], self._boxes)):
+            near = np.flatnonzero(
+                (np.abs(centre[:, 0] - cx) < COLLISION_CHECK) & (np.abs(centre[:, 1] - cy) < COLLISION_CHECK)
+            )
+            for k in near[boxes_overlap(mine[None], self._boxes[near])] if near.size else ():
                 vid = self._box_ids[int(k)]
                 if vid not in self._hit:
                     self._hit.add(vid)
