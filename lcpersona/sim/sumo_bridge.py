@@ -251,7 +251,8 @@ class SumoTraffic(SumoProcess):
     # ---------------------------------------------------------------- perception
     def _free_station(self, min_start: float, clearance: float, speed: float) -> tuple[float, float]:
         """The ego's start (rear-axle station, speed): the first station past ``min_start`` with
-        ``clearance`` metres free ahead and behind in its lane; in denser traffic, the station with
+        ``clearance`` metres free ahead and behind in its lane (from the rightmost through lane, and
+        in the lane on its right, whose drivers merge into its gaps); in denser traffic, the station with
         the most room on its tighter side (at least START_MIN_CLEARANCE), at no more than the speed
         of the vehicle ahead when that one is closer than two seconds."""
         tc = self._tc
@@ -262,6 +263,12 @@ class SumoTraffic(SumoProcess):
         lengths = np.array([tc.vehicle.getLength(v) for v in ids], dtype=np.float64)
         speeds = np.array([tc.vehicle.getSpeed(v) for v in ids], dtype=np.float64)
         lo_l, hi_l = self.road.lane_bounds(self.ego_lane)
+        if self.ego_lane == 0:
+            # from the rightmost through lane, the lane beside it on the right too (an acceleration lane,
+            # a ramp's last metres): its drivers merge into the ego lane's gaps, and SUMO's drivers open
+            # the largest gaps where they do (random 33 at density 30: the ego started in the gap a ramp
+            # car was merging into, and the ramp car ran into it 1.3 s later)
+            lo_l -= self.road.lane_width
         s_all, l_all = self.ref.to_sl_near(front[:, 0], front[:, 1], min_start + 500.0, window=1200.0)
         keep = (l_all >= lo_l - 1.0) & (l_all < hi_l + 1.0)
         o_front, o_rear, o_v = s_all[keep], s_all[keep] - lengths[keep], speeds[keep]

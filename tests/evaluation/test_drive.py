@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from lcpersona.errors import TrafficError
-from lcpersona.evaluation.drive import DriveConfig, drive
+from lcpersona.evaluation.drive import START_STATION, DriveConfig, drive
 from lcpersona.params import PAPER_TABLE
-from lcpersona.sim.sumo_bridge import SumoTraffic
+from lcpersona.sim.sumo_bridge import START_MIN_CLEARANCE, SumoTraffic
 from lcpersona.sim.sumo_net import load_route, netconvert_binary, shipped_networks
 from lcpersona.sim.sumo_process import TrafficDemand, load_libsumo
 from lcpersona.sim.traffic import EgoPose
@@ -152,3 +153,25 @@ def test_an_unseen_random_motorway_is_driven_end_to_end(tmp_path: Path) -> None:
     assert run["offroad"] == run["loss_of_control"] == run["r79_violations"] == 0
     assert run["n_lane_changes"] >= 3
     assert run["longest_standstill"] <= 10.0
+
+
+def test_the_ego_does_not_start_in_the_gap_a_ramp_car_merges_into(tmp_path: Path) -> None:
+    """Random 33 at density 30 (drawn after the merge work, not tuned on): the rightmost lane's
+    largest gap is beside an acceleration lane, where SUMO's drivers open it for a ramp car. Before,
+    the ego started in it and the ramp car ran into it 1.3 s later (every preset). Now a vehicle in
+    the lane to the right of the ego's counts for the start's room: none is within
+    START_MIN_CLEARANCE of the ego's body, and the first 20 s have no collision."""
+    net, start, end = random_motorway(33, tmp_path, netconvert_binary())
+    cfg = DriveConfig(net=net, start_edge=start, end_edge=end, demand=TrafficDemand(density=30.0), max_duration=20.0)
+    route = cfg.route()
+    road = route.road
+    lo0 = road.lane_bounds(0)[0]
+    with SumoTraffic(route, DEFAULT_VEHICLE, demand=cfg.demand, seed=1, ego_lane=0) as traffic:
+        s0 = traffic.start(speed=cfg.start_speed, min_start=START_STATION)
+        centre = s0 + DEFAULT_VEHICLE.center_offset
+        right = [o for o in traffic.snapshots() if lo0 - road.lane_width <= o.l < lo0]
+        gaps = [abs(o.s - centre) - (o.length + DEFAULT_VEHICLE.length) / 2 for o in right]
+    assert min(gaps, default=math.inf) >= START_MIN_CLEARANCE
+    run = drive(PAPER_TABLE[("normal", "L2")], 1, cfg).run
+    assert run["start_s"] == s0
+    assert run["collisions"] == run["sumo_collisions"] == 0
