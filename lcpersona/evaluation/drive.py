@@ -305,15 +305,22 @@ def drive(
 
 def reference_drive(seed: int, config: DriveConfig | None = None) -> dict[str, Any]:
     """SUMO's own car (LC2013, the ego's size, the limit as its desired speed) from the ego's start
-    to the route's end in the traffic of ``seed``: its lane changes per km, beside the decider's."""
+    (on an entering route: the acceleration lane) to the route's end in the traffic of ``seed``: its
+    lane changes between through lanes per km, beside the decider's."""
     cfg = config or DriveConfig()
     route = cfg.route()
     veh = SimConfig(model=cfg.model).vehicle_params
+    # where the ego starts (drive): on an entering route, on the acceleration lane at the ramp's speed
+    # (it started on the carriageway at START_STATION before, and found no gap there in dense traffic
+    # on a short route: random 36 at density 30)
+    entry = route.road.entry_end is not None
+    start = ENTRY_START if entry else START_STATION
     if isinstance(route.road.reference, PolylineLine):
-        route.road.reference.seek(START_STATION)
-    ref = SumoTraffic(route, veh, demand=cfg.demand, seed=seed).drive_reference(
-        speed=cfg.start_speed, min_start=START_STATION, max_duration=cfg.max_duration
-    )
+        route.road.reference.seek(start)
+    ref = SumoTraffic(route, veh, demand=cfg.demand, seed=seed, ego_lane=-1 if entry else 0).drive_reference(
+        speed=min(cfg.start_speed, route.entry_speed or cfg.start_speed), min_start=start,
+        max_duration=cfg.max_duration,
+    )  # fmt: skip
     return {
         "seed": seed, "lane_changes": ref.lane_changes, "distance": ref.distance, "travel_time": ref.travel_time,
         "changes_per_km": ref.changes_per_km, "start_s": ref.start_s,

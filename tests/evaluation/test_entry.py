@@ -81,3 +81,23 @@ def test_every_style_merges_from_the_acceleration_lane_with_the_same_margins(den
         assert r.run["collisions"] == 0 and r.run["offroad"] == 0
         assert r.run["longest_standstill"] == 0.0
         assert np.isfinite(merges[0]["T_lc"])
+
+
+def test_sumo_s_reference_car_starts_where_the_ego_does_on_an_entering_route(tmp_path) -> None:
+    """Random 36 (drawn after the merge work): a 0.68 km route entering from an acceleration lane.
+    At density 30 SUMO's reference car was put on the carriageway at START_STATION, found no gap in
+    the 39 m before the route's middle and failed the whole row; it now starts on the acceleration
+    lane where the ego starts, and drives to the end."""
+    from lcpersona.evaluation.drive import DriveConfig, drive, reference_drive
+    from lcpersona.sim.sumo_net import netconvert_binary
+    from tests.evaluation.random_motorway import random_motorway
+
+    net, _start, end = random_motorway(36, tmp_path, netconvert_binary())
+    # its on-ramp on_0 runs into an acceleration lane (benchmarks/any_motorway.py --entry picks it)
+    cfg = DriveConfig(net=net, start_edge="on_0", end_edge=end, demand=TrafficDemand(density=30.0))
+    route = cfg.route()
+    assert route.road.entry_end is not None
+    ego = drive(PAPER_TABLE["normal", "L2"], 1, cfg).run
+    ref = reference_drive(1, cfg)
+    assert ref["start_s"] == ego["start_s"] < route.road.entry_end
+    assert ref["distance"] >= route.length - ref["start_s"] - 60.0  # to the route's end (its last edge)
