@@ -209,17 +209,16 @@ def drive(
     sim_cfg = SimConfig(model=cfg.model, stop_when_done=False, reuse_path=cfg.reuse_path)
     veh = sim_cfg.vehicle_params
     sumo_log = cfg.log_dir / (log_name or f"seed{seed}.log") if cfg.log_dir is not None else None
-    entry = route.road.entry_end is not None  # the route enters from an on-ramp: start on its lane
+    start = _start_on(route, cfg)
     with SumoTraffic(
         route, veh, demand=cfg.demand, seed=seed, log_path=sumo_log, wall_budget=cfg.wall_budget,
-        ego_lane=-1 if entry else 0,
+        ego_lane=start.lane,
     ) as traffic:  # fmt: skip
-        speed = min(cfg.start_speed, route.entry_speed or cfg.start_speed)  # from a ramp: at most its limit
-        s0 = traffic.start(speed=speed, min_start=ENTRY_START if entry else START_STATION)
+        s0 = traffic.start(speed=start.speed, min_start=start.station)
         scenario = Scenario(
             name=f"{route.net_path.name}:{route.edges[0]}->{route.edges[-1]}", road=route.road,
             speed_limit=route.speed_limit, duration=cfg.max_duration,
-            ego=EgoSpec(lane=-1 if entry else 0, s=s0, speed=traffic.start_speed, cruise=route.speed_limit), traffic=(),
+            ego=EgoSpec(lane=start.lane, s=s0, speed=traffic.start_speed, cruise=route.speed_limit), traffic=(),
             decider=DeciderConfig(keep_right_ttc=cfg.keep_right_ttc, follow_time_gap=FOLLOW_TIME_GAP),
             source=str(route.net_path),
         )  # fmt: skip
@@ -303,6 +302,25 @@ def drive(
     return DriveResult(rows, run, tr[["x", "y"]].to_numpy()[::step], result if live is not None else None)
 
 
+@dataclass(frozen=True)
+class _Start:
+    """Where a drive of a route starts: the lane, the first station it may start at [m] and the speed
+    [m/s]."""
+
+    lane: int
+    station: float
+    speed: float
+
+
+def _start_on(route: Route, cfg: DriveConfig) -> _Start:
+    """The start of the ego's drives and of SUMO's reference car: on a route entering from an on-ramp,
+    the acceleration lane from ENTRY_START at no more than the ramp's limit; else lane 0 from
+    START_STATION at the config's start speed."""
+    if route.road.entry_end is not None:
+        return _Start(-1, ENTRY_START, min(cfg.start_speed, route.entry_speed or cfg.start_speed))
+    return _Start(0, START_STATION, cfg.start_speed)
+
+
 def reference_drive(seed: int, config: DriveConfig | None = None) -> dict[str, Any]:
     """SUMO's own car (LC2013, the ego's size, the limit as its desired speed) from the ego's start
     (on an entering route: the acceleration lane) to the route's end in the traffic of ``seed``: its
@@ -310,17 +328,14 @@ def reference_drive(seed: int, config: DriveConfig | None = None) -> dict[str, A
     cfg = config or DriveConfig()
     route = cfg.route()
     veh = SimConfig(model=cfg.model).vehicle_params
-    # where the ego starts (drive): on an entering route, on the acceleration lane at the ramp's speed
-    # (it started on the carriageway at START_STATION before, and found no gap there in dense traffic
-    # on a short route: random 36 at density 30)
-    entry = route.road.entry_end is not None
-    start = ENTRY_START if entry else START_STATION
+    # where the ego starts (it started on the carriageway at START_STATION before, and found no gap
+    # there in dense traffic on a short entering route: random 36 at density 30)
+    start = _start_on(route, cfg)
     if isinstance(route.road.reference, PolylineLine):
-        route.road.reference.seek(start)
-    ref = SumoTraffic(route, veh, demand=cfg.demand, seed=seed, ego_lane=-1 if entry else 0).drive_reference(
-        speed=min(cfg.start_speed, route.entry_speed or cfg.start_speed), min_start=start,
-        max_duration=cfg.max_duration,
-    )  # fmt: skip
+        route.road.reference.seek(start.station)
+    ref = SumoTraffic(route, veh, demand=cfg.demand, seed=seed, ego_lane=start.lane).drive_reference(
+        speed=start.speed, min_start=start.station, max_duration=cfg.max_duration
+    )
     return {
         "seed": seed, "lane_changes": ref.lane_changes, "distance": ref.distance, "travel_time": ref.travel_time,
         "changes_per_km": ref.changes_per_km, "start_s": ref.start_s,
