@@ -11,10 +11,13 @@ the KPIs of :mod:`lcpersona.sim.kpi` and three safety figures over its window:
 - ``follower_decel``: the largest deceleration (averaged over 0.5 s) of the vehicle behind the ego
   in the target lane (behind its shadow while the body reaches over the line, then right behind
   it), from the event's start to ``FOLLOWER_WINDOW`` seconds after its end: what the change forced
-  on the car it cut in front of [m/s^2, >= 0; 0 with no follower], counted only while the ego gives
-  that car a reason to brake (it closes in on the ego, or is inside its IDM desired gap). A car
-  braking behind in the lane the ego leaves, or falling back from a faster ego, is not the change's
-  doing.
+  on the car it cut in front of [m/s^2, >= 0; 0 with no follower], counted up to the braking that
+  car's own car-following model asks for behind the ego (SUMO's IDM:
+  :func:`~lcpersona.safety.rules.model_braking`, an upper bound). A car braking behind in the lane
+  the ego leaves, or harder than the ego asks of it (for a slower car in the lane to its left that
+  SUMO's drivers may not pass on the right, a car cutting in ahead of it), brakes for something else;
+- ``follower_decel_observed``: the same vehicle's hardest braking over the same window, whatever it
+  braked for.
 
 and the lane change's own lateral acceleration, ``a_y - v^2 kappa_road`` (the curve's share taken
 out): ``max_abs_ay_lc`` and ``E_ay_lc``. The run is judged by the safety monitor
@@ -39,9 +42,8 @@ from lcpersona.errors import NetworkError, SimulationError
 from lcpersona.params import StyleParams
 from lcpersona.planning.path import path_horizon
 from lcpersona.safety.monitor import monitor_run
-from lcpersona.safety.rules import R79_DECELERATION
-from lcpersona.sim.car_following import desired_gap
-from lcpersona.sim.decider import FOLLOW_TIME_GAP
+from lcpersona.safety.rules import R79_DECELERATION, model_braking
+from lcpersona.sim.decider import FOLLOW_TIME_GAP, KEEP_RIGHT_LOOKAHEAD
 from lcpersona.sim.kpi import WINDOWS, lane_change_events
 from lcpersona.sim.live import LiveParams
 from lcpersona.sim.road import PolylineLine
@@ -55,7 +57,10 @@ from lcpersona.validation import check_closed_ranges
 __all__ = ["EVENT_EXTRAS", "FOLLOWER_WINDOW", "DriveConfig", "DriveResult", "drive", "reference_drive"]
 
 #: What a drive adds to each lane-change event's KPIs, in this order.
-EVENT_EXTRAS = ("max_abs_ay_lc", "E_ay_lc", "s_start", "x", "y", "min_ttc", "min_thw", "follower_decel")
+EVENT_EXTRAS = (
+    *("max_abs_ay_lc", "E_ay_lc", "s_start", "x", "y", "min_ttc", "min_thw"),
+    *("follower_decel", "follower_decel_observed"),
+)
 FOLLOWER_WINDOW = 3.0  # [s] after a change's end in which the follower's braking counts
 FOLLOWER_AVERAGE = 5  # SUMO steps (0.5 s) over which a follower's braking is averaged
 PATH_EVERY = 1.0  # [s] spacing of the ego path kept for the route map
@@ -158,15 +163,16 @@ def _sustained(accel: np.ndarray, ids: list[str]) -> np.ndarray:
     return out
 
 
-def _ego_constrains(gap: np.ndarray, v_f: np.ndarray, v_ego: np.ndarray) -> np.ndarray:
-    """Per step: whether the ego gives the follower a reason to brake: it is closing in on the ego,
-    or it is inside its car-following model's desired gap to it (SUMO's cars' IDM,
-    :data:`~lcpersona.sim.sumo_process.SUMO_CAR`). A follower that falls back from a faster ego at a
-    longer gap brakes for something else (a SUMO car cutting in ahead of it, a cooperative lane change)."""
-    out = np.zeros(gap.shape, dtype=bool)
+def _ego_demand(gap: np.ndarray, v_f: np.ndarray, v_ego: np.ndarray) -> np.ndarray:
+    """Per step: the most braking [m/s^2, >= 0] the ego can ask of the vehicle ``gap`` metres behind
+    it through that vehicle's own car-following model (SUMO's cars' IDM,
+    :data:`~lcpersona.sim.sumo_process.SUMO_CAR`: :func:`~lcpersona.safety.rules.model_braking`);
+    0 where there is none. A follower braking harder brakes for something else: a slower car in the
+    lane to its left that SUMO's drivers may not pass on the right, a car cutting in ahead of it, a
+    cooperative lane change."""
+    out = np.zeros(gap.shape, dtype=np.float64)
     for i in np.flatnonzero(np.isfinite(gap)):
-        dv = float(v_f[i] - v_ego[i])
-        out[i] = dv > 0.0 or float(gap[i]) < desired_gap(float(v_f[i]), dv, SUMO_CAR)
+        out[i] = model_braking(float(gap[i]), float(v_f[i]), float(v_ego[i]), SUMO_CAR)
     return out
 
 
@@ -219,7 +225,11 @@ def drive(
             name=f"{route.net_path.name}:{route.edges[0]}->{route.edges[-1]}", road=route.road,
             speed_limit=route.speed_limit, duration=cfg.max_duration,
             ego=EgoSpec(lane=start.lane, s=s0, speed=traffic.start_speed, cruise=route.speed_limit), traffic=(),
-            decider=DeciderConfig(keep_right_ttc=cfg.keep_right_ttc, follow_time_gap=FOLLOW_TIME_GAP),
+            decider=DeciderConfig(
+                keep_right_ttc=cfg.keep_right_ttc,
+                follow_time_gap=FOLLOW_TIME_GAP,
+                keep_right_lookahead=KEEP_RIGHT_LOOKAHEAD,
+            ),
             source=str(route.net_path),
         )  # fmt: skip
         if isinstance(route.road.reference, PolylineLine):
@@ -234,9 +244,20 @@ def drive(
     t_log = log["t"]
     follower = _sustained(np.nan_to_num(log["follower_accel"], nan=0.0), traffic.log.follower)
     behind_shadow = _sustained(np.nan_to_num(log["shadow_follower_accel"], nan=0.0), traffic.log.shadow_follower)
-    # a follower's braking is the ego's doing only where the ego gives it a reason to brake
-    for_ego = _ego_constrains(log["follower_gap"], log["follower_v"], log["ego_v"])
-    for_shadow = _ego_constrains(log["shadow_follower_gap"], log["shadow_follower_v"], log["ego_v"])
+    # a follower's braking is the ego's doing up to what its car-following model asks for behind the
+    # ego (averaged like the braking); the rest is another vehicle's
+    for_ego = -_sustained(_ego_demand(log["follower_gap"], log["follower_v"], log["ego_v"]), traffic.log.follower)
+    for_shadow = -_sustained(
+        _ego_demand(log["shadow_follower_gap"], log["shadow_follower_v"], log["ego_v"]), traffic.log.shadow_follower
+    )
+    counted, counted_shadow = np.maximum(follower, for_ego), np.maximum(behind_shadow, for_shadow)
+
+    def in_lane(lane: int, behind: np.ndarray, behind_its_shadow: np.ndarray) -> np.ndarray:
+        return np.minimum(
+            np.where(log["follower_lane"] == lane, behind, 0.0),
+            np.where(log["shadow_lane"] == lane, behind_its_shadow, 0.0),
+        )
+
     safety = monitor_run(result)
     events, incomplete = lane_change_events(result, until=safety.control_lost_at, window=cfg.window)
     t = tr["t"].to_numpy()
@@ -255,11 +276,13 @@ def drive(
         row["min_thw"] = _window_min(t_log, log["thw"], e.t_start, e.t_end)
         # the braking of the vehicle behind in the target lane: behind the ego's shadow while its
         # body reaches over the line, then right behind the ego, up to FOLLOWER_WINDOW after the end
-        in_target = np.minimum(
-            np.where((log["follower_lane"] == e.to_lane) & for_ego, follower, 0.0),
-            np.where((log["shadow_lane"] == e.to_lane) & for_shadow, behind_shadow, 0.0),
+        t_until = e.t_end + FOLLOWER_WINDOW
+        row["follower_decel"] = max(
+            0.0, -_window_min(t_log, in_lane(e.to_lane, counted, counted_shadow), e.t_start, t_until)
         )
-        row["follower_decel"] = max(0.0, -_window_min(t_log, in_target, e.t_start, e.t_end + FOLLOWER_WINDOW))
+        row["follower_decel_observed"] = max(
+            0.0, -_window_min(t_log, in_lane(e.to_lane, follower, behind_shadow), e.t_start, t_until)
+        )
         rows.append(row)
     s = tr["s"].to_numpy()
     travel = float(t[-1] - t[0])

@@ -50,6 +50,7 @@ __all__ = [
     "RssParams",
     "admit",
     "follower_deceleration",
+    "model_braking",
     "model_gap",
     "r79_critical_distance",
     "rss_distance",
@@ -132,6 +133,19 @@ def model_gap(v_rear: float, v_ego: float, braking: float = R79_DECELERATION, mo
     p = model or FOLLOWER_MODEL
     v = max(v_rear, 0.0)
     return desired_gap(v, v - v_ego, p) * math.sqrt(p.accel / braking)
+
+
+def model_braking(gap: float, v_rear: float, v_ego: float, model: AccParams | None = None) -> float:
+    """The most braking [m/s^2, >= 0] an IDM driver (``model``, default :data:`FOLLOWER_MODEL`) can
+    apply because of the ego ``gap`` metres ahead of it (bumper to bumper): the IDM's interaction
+    term a (s* / s)^2, the inverse of :func:`model_gap`. The IDM brakes by that term less its free-road
+    term a (1 - (v / v0)^delta), which is >= 0 up to its desired speed, so this bounds the braking the
+    ego asks of it from above; 0 with no vehicle behind (``gap`` inf)."""
+    if not math.isfinite(gap):
+        return 0.0
+    p = model or FOLLOWER_MODEL
+    v = max(v_rear, 0.0)
+    return p.accel * (desired_gap(v, v - v_ego, p) / max(gap, 0.1)) ** 2
 
 
 def follower_deceleration(gap: float, v_rear: float, v_ego: float, *, delay: float) -> float:

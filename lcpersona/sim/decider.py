@@ -4,7 +4,7 @@ safety envelope's admission and monitoring (:mod:`lcpersona.safety.rules`)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from lcpersona.safety.rules import APOLLO_ONLY, Admission, admit
 from lcpersona.sim.merge import ALIGN_SPEED, choose_gap, stop_room
@@ -14,7 +14,8 @@ from lcpersona.sim.speed_planning import STOP_GAP
 from lcpersona.sim.traffic import VehicleSnapshot
 
 __all__ = [
-    "ASK_AFTER", "ASK_AHEAD", "ASK_BESIDE", "FOLLOW_TIME_GAP", "QUEUE_GAP", "Decision", "LaneChangeDecider", "is_clear",
+    "ASK_AFTER", "ASK_AHEAD", "ASK_BESIDE", "FOLLOW_TIME_GAP", "KEEP_RIGHT_LOOKAHEAD", "QUEUE_GAP", "Decision",
+    "LaneChangeDecider", "is_clear",
 ]  # fmt: skip
 
 #: A slower vehicle closer than this ahead blocks the lane whatever the closing speed [m] ...
@@ -34,6 +35,13 @@ ASK_AFTER = 3.0
 #: cannot match before the gap is beside it.
 ASK_BESIDE = 30.0
 ASK_AHEAD = 4.0
+#: Where the decider's config asks for it (``keep_right_lookahead``; ``evaluate``: this), a return
+#: to the right (keeping right, a change nothing forces) starts only if the admission also holds
+#: this long from now at the speeds now, by the monitoring's own rules then [s]: about the slowest
+#: preset's time to the lane line (conservative L2: T_lc 7.8 s). Admitted on the state now, returns
+#: in front of a car 8-11 m/s slower were given up 0.9-2.9 s in, 66-77 m behind it, once the closing
+#: speed had used up RSS's distance (11 of the 14 changes given up on the default route, seed 1).
+KEEP_RIGHT_LOOKAHEAD = 4.0
 
 
 def is_clear(
@@ -104,6 +112,16 @@ class LaneChangeDecider:
             return admit(s, v, self.ego_length, others, lo, hi, rules=APOLLO_ONLY)
         tracked = {name: t - t0 for name, t0 in self.first_seen.items()}
         return admit(s, v, self.ego_length, others, lo, hi, tracked=tracked, elapsed=elapsed)
+
+    def _holds_ahead(self, lane: int, s: float, v: float, others: list[VehicleSnapshot], t: float) -> bool:
+        """The admission into ``lane`` the config's ``keep_right_lookahead`` from now, every vehicle
+        (the ego too) moved on at its speed, as the monitoring would judge it then (the manoeuvre
+        that long under way); True when that is off or without the envelope."""
+        dt = self.config.keep_right_lookahead
+        if dt <= 0.0 or not self.safety:
+            return True
+        moved = [replace(o, s=o.predict_s(dt)) for o in others]
+        return self._admit(lane, s + v * dt, v, moved, t + dt, dt).ok
 
     def _blocked(
         self, lane: int, s: float, v: float, others: list[VehicleSnapshot], ttc: float | None = None, *,
@@ -191,6 +209,7 @@ class LaneChangeDecider:
                 and not math.isfinite(road.lane_end(right))  # never into a lane that ends
                 and not self._blocked(right, s, v, others, self.config.keep_right_ttc, own=False)
                 and self._admit(right, s, v, others, t, 0.0).ok
+                and self._holds_ahead(right, s, v, others, t)
             ):
                 self.target = right
             if self.target is not None:

@@ -72,6 +72,10 @@ class DeciderConfig:
         follow_time_gap: a slower vehicle the car follows within this time gap also blocks its lane
             [s] (0: off, as in the scenarios and the dataset; ``evaluate`` uses 2 s: matched to a
             slower car's speed in traffic, the time to reach it is endless).
+        keep_right_lookahead: a return to the right starts only if the admission also holds this
+            long from now at the speeds now, as the monitoring will judge it then [s] (0: off, as in
+            the scenarios and the dataset; ``evaluate`` uses
+            :data:`~lcpersona.sim.decider.KEEP_RIGHT_LOOKAHEAD`).
     """
 
     trigger_ttc: float = 8.0
@@ -80,6 +84,7 @@ class DeciderConfig:
     finish_tolerance: float = 0.3
     keep_right_ttc: float | None = None
     follow_time_gap: float = 0.0
+    keep_right_lookahead: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True)

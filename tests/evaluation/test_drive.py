@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from lcpersona.errors import TrafficError
-from lcpersona.evaluation.drive import START_STATION, DriveConfig, drive
+from lcpersona.evaluation.drive import START_STATION, DriveConfig, _ego_demand, drive
 from lcpersona.params import PAPER_TABLE
 from lcpersona.sim.sumo_bridge import START_MIN_CLEARANCE, SumoTraffic
 from lcpersona.sim.sumo_net import load_route, netconvert_binary, shipped_networks
@@ -93,6 +93,14 @@ def test_a_sumo_follower_brakes_when_the_ego_cuts_in(small_net: Path) -> None:
                 logged = np.fmin(log["follower_accel"], log["shadow_follower_accel"])
                 assert np.nanmin(logged) == pytest.approx(min(accel), abs=1e-9)
                 assert set(traffic.log.shadow_follower) == {"", "follower"}
+                # what its IDM asks for behind the ego bounds the braking counted against a change:
+                # this one it asks for all of
+                asked = np.fmax(
+                    _ego_demand(log["follower_gap"], log["follower_v"], log["ego_v"]),
+                    _ego_demand(log["shadow_follower_gap"], log["shadow_follower_v"], log["ego_v"]),
+                )
+                k = int(np.nanargmin(logged))
+                assert asked[k] > -logged[k] > 1.0
     assert decel[False] < 0.1
     assert decel[True] > 1.0
 
@@ -175,3 +183,22 @@ def test_the_ego_does_not_start_in_the_gap_a_ramp_car_merges_into(tmp_path: Path
     run = drive(PAPER_TABLE[("normal", "L2")], 1, cfg).run
     assert run["start_s"] == s0
     assert run["collisions"] == run["sumo_collisions"] == 0
+
+
+def test_a_follower_braking_for_another_car_is_not_the_change_s_doing() -> None:
+    """three_lane at density 30, seed 1, normal L1: 45 s in the ego returns from lane 2 to 1 and its
+    new follower, 37 m back at 20 m/s, later brakes at 4.5 m/s^2 (SUMO's driver) while the ego 54 m
+    ahead of it slows at under 2: it brakes with the car beside it in lane 2, which it may not pass
+    on the right and which brakes for its own leader. Before, the whole 4.5 m/s^2 went to the ego
+    (the follower was closing in on it); now what the follower's IDM asks for behind the ego bounds
+    it. The observed braking is kept beside it."""
+    cfg = DriveConfig(net=shipped_networks()["three_lane"], demand=TrafficDemand(density=30.0), max_duration=60.0)
+    res = drive(PAPER_TABLE[("normal", "L1")], 1, cfg)
+    back = [e for e in res.events if e["from_lane"] == 2 and e["to_lane"] == 1 and 40.0 < e["t_start"] < 50.0]
+    assert len(back) == 1
+    e = back[0]
+    assert e["follower_decel_observed"] > 4.0  # SUMO's driver braked that hard ...
+    assert e["follower_decel"] < 2.0  # ... but not for the ego
+    assert res.run["follower_decel_over_3"] == 0
+    for ev in res.events:
+        assert 0.0 <= ev["follower_decel"] <= ev["follower_decel_observed"] + 1e-12

@@ -14,6 +14,7 @@ from lcpersona.safety.rules import (
     RssParams,
     admit,
     follower_deceleration,
+    model_braking,
     model_gap,
     r79_critical_distance,
     rss_distance,
@@ -58,6 +59,21 @@ def test_the_model_gap_is_where_the_idm_driver_brakes_3_m_s2() -> None:
         gap = model_gap(v_rear, v_ego)
         a = acc_acceleration(v_rear, v_rear, gap, v_ego, 0.0, FOLLOWER_MODEL)  # at its desired speed
         assert a == pytest.approx(-3.0, abs=1e-6)
+
+
+def test_the_model_braking_bounds_what_the_idm_driver_brakes_behind_the_ego() -> None:
+    for v_rear, v_ego in ((36.0, 36.0), (36.0, 30.0), (25.0, 20.0)):
+        # the inverse of model_gap: at the model gap for b the bound is b
+        for b in (1.0, 3.0, 6.0):
+            assert model_braking(model_gap(v_rear, v_ego, b), v_rear, v_ego) == pytest.approx(b, rel=1e-12)
+        # the driver's braking up to its desired speed is less by the free-road term
+        for gap, factor in ((20.0, 1.0), (50.0, 1.1), (80.0, 1.25)):
+            a = acc_acceleration(v_rear, factor * v_rear, gap, v_ego, 0.0, FOLLOWER_MODEL)
+            assert -a <= model_braking(gap, v_rear, v_ego) + 1e-9
+        # closer or closing faster asks for more
+        assert model_braking(30.0, v_rear, v_ego) > model_braking(40.0, v_rear, v_ego)
+    assert model_braking(40.0, 30.0, 25.0) > model_braking(40.0, 30.0, 30.0)
+    assert model_braking(math.inf, 30.0, 25.0) == 0.0
 
 
 def test_the_fast_car_from_behind_is_refused_where_apollo_admits_it() -> None:
