@@ -229,7 +229,6 @@ def drive(
                 keep_right_ttc=cfg.keep_right_ttc,
                 follow_time_gap=FOLLOW_TIME_GAP,
                 keep_right_lookahead=KEEP_RIGHT_LOOKAHEAD,
-                hold_behind_target=True,
             ),
             source=str(route.net_path),
         )  # fmt: skip

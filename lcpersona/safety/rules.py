@@ -50,12 +50,10 @@ __all__ = [
     "RssParams",
     "admit",
     "follower_deceleration",
-    "in_lane",
     "model_braking",
     "model_gap",
     "r79_critical_distance",
     "rss_distance",
-    "rss_speed",
 ]
 
 #: Apollo's clear-to-change floor and its time factor on the closing speed [m], [s].
@@ -121,19 +119,6 @@ def rss_distance(v_rear: float, v_front: float, params: RssParams = RSS) -> floa
     return max(d, 0.0)
 
 
-def rss_speed(gap: float, v_front: float, params: RssParams = RSS) -> float:
-    """The highest speed [m/s, >= 0] of a rear car ``gap`` metres (bumper to bumper) behind one at
-    ``v_front`` at which RSS's safe distance holds: the inverse of :func:`rss_distance` (0 where it
-    does not hold even at a standstill)."""
-    rho, a, b = params.response_time, params.accel_max, params.brake_min
-    # rss_distance in u = v + rho a: u^2 / (2 b) + rho u - (a rho^2 / 2 + v_front^2 / (2 b_max)) = gap
-    k = gap + 0.5 * a * rho * rho + max(v_front, 0.0) ** 2 / (2.0 * params.brake_max)
-    if k <= 0.0:
-        return 0.0
-    u = b * (-rho + math.sqrt(rho * rho + 2.0 * k / b))
-    return max(u - rho * a, 0.0)
-
-
 def r79_critical_distance(v_rear: float, v_ego: float) -> float:
     """UN R79's critical distance S_critical [m] to a vehicle approaching from behind in the target lane
     (0 closing speed or slower: the one-second gap v_ego t_G)."""
@@ -192,7 +177,7 @@ class Admission:
         return f"refused by {self.rule} ({self.vehicle}: {-self.margin:.1f} m short)"
 
 
-def in_lane(o: VehicleSnapshot, lo: float, hi: float) -> bool:
+def _in_lane(o: VehicleSnapshot, lo: float, hi: float) -> bool:
     """In the lane now, or moving into it within MERGE_HORIZON."""
     if lo <= o.l < hi:
         return True
@@ -235,7 +220,7 @@ def admit(
 
     merging = rules != APOLLO_ONLY
     for o in others:
-        if not (in_lane(o, lane_lo, lane_hi) if merging else lane_lo <= o.l < lane_hi):
+        if not (_in_lane(o, lane_lo, lane_hi) if merging else lane_lo <= o.l < lane_hi):
             continue
         half = (o.length + ego_length) / 2.0
         if o.s >= ego_s:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from lcpersona.safety.rules import APOLLO_ONLY, Admission, admit, in_lane, rss_speed
+from lcpersona.safety.rules import APOLLO_ONLY, Admission, admit
 from lcpersona.sim.merge import ALIGN_SPEED, choose_gap, stop_room
 from lcpersona.sim.road import Road
 from lcpersona.sim.scenario import DeciderConfig
@@ -14,8 +14,8 @@ from lcpersona.sim.speed_planning import STOP_GAP
 from lcpersona.sim.traffic import VehicleSnapshot
 
 __all__ = [
-    "ASK_AFTER", "ASK_AHEAD", "ASK_BESIDE", "FOLLOW_TIME_GAP", "HOLD_MARGIN", "KEEP_RIGHT_LOOKAHEAD", "QUEUE_GAP",
-    "Decision", "LaneChangeDecider", "is_clear",
+    "ASK_AFTER", "ASK_AHEAD", "ASK_BESIDE", "FOLLOW_TIME_GAP", "KEEP_RIGHT_LOOKAHEAD", "QUEUE_GAP", "Decision",
+    "LaneChangeDecider", "is_clear",
 ]  # fmt: skip
 
 #: A slower vehicle closer than this ahead blocks the lane whatever the closing speed [m] ...
@@ -42,14 +42,6 @@ ASK_AHEAD = 4.0
 #: in front of a car 8-11 m/s slower were given up 0.9-2.9 s in, 66-77 m behind it, once the closing
 #: speed had used up RSS's distance (11 of the 14 changes given up on the default route, seed 1).
 KEEP_RIGHT_LOOKAHEAD = 4.0
-#: Where the decider's config asks for it (``hold_behind_target``; ``evaluate``: on), a return to the
-#: right under way holds the car's speed to what keeps RSS's distance and this much more [m] behind
-#: the vehicles ahead in the target lane (:attr:`Decision.hold_speed`): the speed plan's own gap (1 s)
-#: is shorter than RSS's, so a car that sped up once a return had started (its leader in the lane it
-#: left dropping out) closed in on the right lane's leader until the monitoring gave the return up
-#: (9 of the 18 changes given up at seed 3 of the paper table). A change to the left is not held:
-#: there speeding up is what spares the car behind in the target lane its braking.
-HOLD_MARGIN = 2.0
 
 
 def is_clear(
@@ -77,11 +69,6 @@ class Decision:
     #: in a lane that ends, with the change refused: the reference speed that brings the car beside
     #: the gap it aims for (:func:`lcpersona.sim.merge.choose_gap`) [m/s]; None otherwise
     merge_speed: float | None = None
-    #: during a return to the right, where the config asks for it (``hold_behind_target``): the
-    #: highest speed that keeps RSS's distance plus HOLD_MARGIN behind the vehicles ahead in the
-    #: target lane [m/s] (None: no vehicle ahead there, a change to the left, or off); the speed
-    #: plan's reference stays at or below it
-    hold_speed: float | None = None
 
 
 class LaneChangeDecider:
@@ -180,7 +167,7 @@ class LaneChangeDecider:
             else:
                 verdict = self._admit(self.target, s, v, others, t, t - self.started_at)
                 if verdict.ok:
-                    return self._changing(s, others)
+                    return Decision(self.target, True, ask=self._still_asked(s, others))
                 crossed = road.lane_of(l) == self.target
                 # the lane it leaves ends: over the line, or without room left to stop in it, it
                 # completes; the room is the front bumper's less the speed plan's STOP_GAP before the
@@ -188,11 +175,11 @@ class LaneChangeDecider:
                 # 14 m before the end at 6 m/s, aggressive L3 ran off the road where the lane ended)
                 origin_end = road.lane_end(self.lane) - s - self.ego_length / 2 - STOP_GAP
                 if math.isfinite(origin_end) and (crossed or origin_end < stop_room(v, margin=False)):
-                    return self._changing(s, others)
+                    return Decision(self.target, True, ask=self._still_asked(s, others))
                 back = self._admit(self.lane, s, v, others, t, t - self.started_at) if crossed else None
                 if back is not None and (not self.safety or not back.ok or back.margin <= verdict.margin):
                     # completing holds the larger margin
-                    return self._changing(s, others)
+                    return Decision(self.target, True, ask=self._still_asked(s, others))
                 self.target = None
                 self.aborts += 1
                 self.frozen_until = t + self.config.freeze_after_abort
@@ -228,35 +215,13 @@ class LaneChangeDecider:
             if self.target is not None:
                 self.started_at = t
                 self.waiting_since = None
-                return self._changing(s, others)
+                return Decision(self.target, True, ask=self._still_asked(s, others))
         if must and merge_speed is None:  # no gap to aim for: brake in good time for the lane's end
             blocked = blocked or ending < stop_room(v)
         if not waiting:
             self.waiting_since = None
         self.asked = ask
         return Decision(self.lane, False, blocked, ask, merge_speed)
-
-    def _changing(self, s: float, others: list[VehicleSnapshot]) -> Decision:
-        """The decision while a change into ``self.target`` is under way (or starts now)."""
-        assert self.target is not None
-        return Decision(self.target, True, ask=self._still_asked(s, others), hold_speed=self._hold(s, others))
-
-    def _hold(self, s: float, others: list[VehicleSnapshot]) -> float | None:
-        """:attr:`Decision.hold_speed` for the return to the right under way: the lowest
-        :func:`rss_speed` over the vehicles ahead in (or moving into) the target lane, HOLD_MARGIN
-        taken off their gaps; None with none there, for a change to the left, or where the config
-        does not ask for it."""
-        if self.target is None or not (self.config.hold_behind_target and self.safety):
-            return None
-        if self.lane is None or self.target > self.lane:
-            return None  # a change to the left: speeding up is what spares the car behind there
-        lo, hi = self.road.lane_bounds(self.target)
-        hold = math.inf
-        for o in others:
-            if o.s > s and in_lane(o, lo, hi):
-                gap = o.s - s - (o.length + self.ego_length) / 2
-                hold = min(hold, rss_speed(gap - HOLD_MARGIN, o.v))
-        return hold if math.isfinite(hold) else None
 
     def _still_asked(self, s: float, others: list[VehicleSnapshot]) -> str:
         """During a change: the driver asked to let the car in before it started, asked on until the

@@ -76,10 +76,6 @@ class DeciderConfig:
             long from now at the speeds now, as the monitoring will judge it then [s] (0: off, as in
             the scenarios and the dataset; ``evaluate`` uses
             :data:`~lcpersona.sim.decider.KEEP_RIGHT_LOOKAHEAD`).
-        hold_behind_target: during a return to the right, the speed plan's reference is held to what
-            keeps RSS's distance (and :data:`~lcpersona.sim.decider.HOLD_MARGIN`) behind the
-            vehicles ahead in the target lane (False: off, as in the scenarios and the dataset;
-            ``evaluate``: on).
     """
 
     trigger_ttc: float = 8.0
@@ -89,7 +85,6 @@ class DeciderConfig:
     keep_right_ttc: float | None = None
     follow_time_gap: float = 0.0
     keep_right_lookahead: float = 0.0
-    hold_behind_target: bool = False
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -290,7 +290,6 @@ class _ClosedLoop:
             self.yield_to(decision.ask, state.v)
         self.target = decision.target_lane
         self.planner.merge_speed = decision.merge_speed
-        self.planner.hold_speed = decision.hold_speed
         lane = self.lane = self.decider.lane if self.decider.lane is not None else self.lane
         start = _plan_start(self.plan, t, s, l, psi, state, veh.wheel_base)
         if cfg.drive_to_road_end:

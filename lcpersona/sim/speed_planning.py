@@ -82,9 +82,6 @@ class SpeedPlanning:
     speed_time: float
     #: the decider's merge speed (:attr:`lcpersona.sim.decider.Decision.merge_speed`) for this cycle
     merge_speed: float | None = None
-    #: the decider's hold speed during a return right (:attr:`lcpersona.sim.decider.Decision.hold_speed`)
-    #: for this cycle: the cruise reference stays at or below it
-    hold_speed: float | None = None
     #: this cycle's speed plan catches up with the merge speed (:func:`lcpersona.sim.merge.catching_up`)
     catching_up: bool = False
     _speed_t: FloatArray
@@ -258,8 +255,7 @@ class SpeedPlanning:
     def _own_cruise(self) -> float:
         """The car's own cruise speed, or the decider's merge speed below it while the car closes in
         on a gap to merge into (:mod:`lcpersona.sim.merge`) [m/s]."""
-        cruise = self.cruise if self.merge_speed is None else min(self.merge_speed, self.cruise)
-        return cruise if self.hold_speed is None else min(cruise, self.hold_speed)
+        return self.cruise if self.merge_speed is None else min(self.merge_speed, self.cruise)
 
     def _cruise_for(self, start: PlanStart, others: list[VehicleSnapshot]) -> float:
         """The cruise reference: the car's own, raised (up to the road's limit) towards a faster vehicle
@@ -310,8 +306,6 @@ class SpeedPlanning:
         v_limit = self._v_limit(start, s_ref, path_s, kappa, params.a_min)
         a_lower = v_ref = None
         cruise = self._cruise_for(start, others)
-        if self.hold_speed is not None:  # a return to the right under way behind that lane's leader
-            cruise = min(cruise, self.hold_speed)
         if self.safety:
             if blocked:
                 # a jerk-limited braking curve from the current acceleration as the reference, and with
