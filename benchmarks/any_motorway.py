@@ -59,6 +59,7 @@ def measure(name: str, cfg: DriveConfig, seeds: list[int], workers: int) -> dict
         "loss_of_control": int(runs["loss_of_control"].sum()),
         "r79_violations": int(runs["r79_violations"].sum()),
         "fewest_changes": int(runs["n_lane_changes"].min()),
+        "changes_given_up": int(runs["aborts"].sum()),
         "drives_under_3_changes": int((runs["n_lane_changes"] < 3).sum()),
         "longest_standstill_s": round(float(runs["longest_standstill"].max()), 1),
         "worst_follower_braking": round(max(r["max_follower_decel"] for r in res["rows"]), 2),

@@ -322,6 +322,7 @@ class SumoTraffic(SumoProcess):
         s_list, l_list, ang_list = s_arr.tolist(), l_arr.tolist(), ang.tolist()
         len_list, wid_list = length.tolist(), width.tolist()
         upstream, off_route, heading, seen = self.route.upstream, self.route.off_route, self.ref.heading, self._last_l
+        merging = self.route.merging
         var_lane, var_accel, var_speed = c.VAR_LANE_ID, c.VAR_ACCELERATION, c.VAR_SPEED
         for k, vid in enumerate(ids):
             r = res[vid]
@@ -354,7 +355,8 @@ class SumoTraffic(SumoProcess):
             cos_d, sin_d = abs(math.cos(dpsi)), abs(math.sin(dpsi))
             along = len_list[k] * cos_d + wid_list[k] * sin_d
             across = wid_list[k] * cos_d + len_list[k] * sin_d
-            snaps.append(VehicleSnapshot(vid, s, l, float(r[var_speed]), along, across, dl, a_k))
+            ends = r[var_lane] in merging  # in a lane that ends into lane 0 (an acceleration lane)
+            snaps.append(VehicleSnapshot(vid, s, l, float(r[var_speed]), along, across, dl, a_k, ends))
         self._snaps = snaps
         self._accel = accel
         self._last_l = last_l

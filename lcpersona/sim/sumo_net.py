@@ -35,6 +35,7 @@ from lcpersona.errors import NetworkError
 from lcpersona.files import atomic_write_bytes, read_text
 from lcpersona.sim.road import PolylineLine, Road
 from lcpersona.sim.sumo_entry import VCLASS, car_lanes, entry_end, split_entry, upstream_chain, upstream_lanes
+from lcpersona.sim.sumo_lanes import lane_maps, merging_lanes
 
 __all__ = [
     "DEFAULT_DESCRIPTION",
@@ -365,6 +366,11 @@ class Route:
             otherwise appear from nowhere beside the acceleration lane at the road's start).
         entry_speed: on such a route, the speed limit of the ramp's last edge [m/s]: the ego
             arrives on the acceleration lane no faster.
+        merging: the SUMO lanes of the route whose vehicles must move into lane 0 before their lane
+            ends (an acceleration lane after an on-ramp, a lane that drops), with their junction
+            lanes: extra lanes on the right that do not lead off the route. An extra lane that leads
+            onto an off-ramp (an exit lane), or runs into one further on, is not among them
+            (:func:`merging_lanes`).
     """
 
     net_path: Path
@@ -382,6 +388,7 @@ class Route:
     upstream: dict[str, tuple[int, float]] = field(default_factory=dict)
     upstream_edges: tuple[tuple[str, float], ...] = ()
     entry_speed: float | None = None
+    merging: frozenset[str] = frozenset()
 
     @property
     def length(self) -> float:
@@ -550,7 +557,7 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
     shapes = tuple(
         np.asarray(ln.getShape(), dtype=np.float64) for e in net.getEdges(withInternal=False) for ln in e.getLanes()
     )
-    lane_index, off_route = _lane_maps(net, chain, n_through)
+    lane_index, off_route = lane_maps(net, chain, n_through)
     upstream = upstream_lanes(net, chain[0], n_through, {e.getID() for e in ramp}) if ramp else {}
     off_route = off_route - upstream.keys()
     return Route(
@@ -560,29 +567,5 @@ def load_route(net_path: str | Path, start: str | None = None, end: str | None =
         entry_from=tuple(e.getID() for e in ramp), upstream=upstream,
         upstream_edges=upstream_chain(net, chain[0], upstream),
         entry_speed=max(ln.getSpeed() for ln in car_lanes(ramp[-1])) if ramp else None,
+        merging=merging_lanes(chain, n_through),
     )  # fmt: skip
-
-
-def _lane_maps(net: Any, chain: list[Any], n_through: int) -> tuple[dict[str, int], frozenset[str]]:
-    """The route's lanes by SUMO lane id (see :class:`Route`) and the lanes beside it."""
-    on_route = {e.getID(): len(e.getLanes()) - n_through for e in chain}  # edge -> index of through lane 0
-    index: dict[str, int] = {}
-    off: set[str] = set()
-    for e in net.getEdges(withInternal=False):
-        first = on_route.get(e.getID())
-        for ln in e.getLanes():
-            if first is None:
-                off.add(ln.getID())
-            else:
-                index[ln.getID()] = ln.getIndex() - first
-            for con in ln.getOutgoing():
-                via = con.getViaLaneID()
-                if not via:
-                    continue
-                to_first = on_route.get(con.getTo().getID())
-                if first is not None and to_first is not None:
-                    index[via] = con.getToLane().getIndex() - to_first
-                elif to_first is None:
-                    off.add(via)  # towards another road (an exit); a junction lane onto the route is
-                    # neither: a vehicle on it is merging, placed by its position (a cut-in as it comes)
-    return index, frozenset(off)

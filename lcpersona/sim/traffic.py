@@ -45,8 +45,10 @@ __all__ = [
 @dataclass(frozen=True)
 class VehicleSnapshot:
     """Where a vehicle is: station s [m] of its centre, offset l [m], speed v [m/s], size [m], its
-    lateral speed dl [m/s] (what a prediction module sees of a lane change under way) and its
-    longitudinal acceleration a [m/s^2] (what the safety monitor reads of a follower's braking)."""
+    lateral speed dl [m/s] (what a prediction module sees of a lane change under way), its
+    longitudinal acceleration a [m/s^2] (what the safety monitor reads of a follower's braking) and
+    whether it is in a lane that ends on the right of lane 0 (``merging``: an acceleration lane or a
+    dropped lane, whose vehicles move into lane 0; what a map tells prediction of a lane's end)."""
 
     name: str
     s: float
@@ -56,6 +58,7 @@ class VehicleSnapshot:
     width: float
     dl: float = 0.0
     a: float = 0.0
+    merging: bool = False
 
     def predict_s(self, t: float) -> float:
         """Constant-speed prediction of the station after ``t`` seconds [m]."""

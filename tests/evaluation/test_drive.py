@@ -202,3 +202,16 @@ def test_a_follower_braking_for_another_car_is_not_the_change_s_doing() -> None:
     assert res.run["follower_decel_over_3"] == 0
     for ev in res.events:
         assert 0.0 <= ev["follower_decel"] <= ev["follower_decel_observed"] + 1e-12
+
+
+def test_a_return_is_not_begun_beside_a_truck_about_to_merge_from_the_acceleration_lane() -> None:
+    """Seed 3 of the default route, normal L1, to 150 s: the code before gave up two returns to
+    lane 0. At 142.9 s a truck in the acceleration lane after the second on-ramp (SUMO lane
+    main5_0) moved into lane 0 20 m ahead 0.1 s after the return began. A vehicle in an
+    acceleration lane (``Route.merging``) now counts as in lane 0 for a change into it, so that
+    return is not begun. The other, at 130.4 s, is the ego speeding up behind a slower car once
+    under way (docs/evaluation.md, "Returns given up half-way"), and stays."""
+    res = drive(PAPER_TABLE[("normal", "L1")], 3, DriveConfig(max_duration=150.0))
+    assert res.run["aborts"] == 1
+    assert res.run["collisions"] == 0 and res.run["follower_decel_over_3"] == 0
+    assert res.run["n_lane_changes"] >= 3

@@ -145,3 +145,18 @@ def test_a_ramp_that_merges_straight_into_the_through_lanes_is_refused_in_one_li
     with pytest.raises(NetworkError, match="not by one that merges straight into the through lanes") as err:
         load_route(net, "on_0", end)
     assert "\n" not in str(err.value)
+
+
+def test_lanes_that_end_into_lane_0_are_told_from_exit_lanes() -> None:
+    """``Route.merging``: the acceleration lanes after the on-ramps and a dropped lane end into
+    lane 0 (their vehicles must move into it); the extra lanes before the off-ramps lead off the
+    route and are not among them."""
+    motorway = load_route(default_network())
+    assert motorway.merging == {"main1_0", "main5_0"}  # after entryramp0 and entryramp2
+    assert {e for e, _ramp in motorway.off_ramps} == {"main3", "main7"}  # main3_0, main7_0: exit lanes
+    assert all(motorway.lane_index[lane] == -1 for lane in motorway.merging)
+    drop = load_route(shipped_networks()["lane_drop"])
+    # the lane dropped after 1.6 km and the acceleration lane of the on-ramp; not the exit lane of main4
+    assert drop.merging == {"main0_0", "main2_0"} and drop.off_ramps == (("main4", "exitramp2"),)
+    three = load_route(shipped_networks()["three_lane"])
+    assert three.merging == {"main1_0", "main5_0"} and "main3_0" not in three.merging

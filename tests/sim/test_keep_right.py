@@ -4,6 +4,8 @@ of a slower car the ego closes in on."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from lcpersona.safety.rules import rss_distance
@@ -79,3 +81,37 @@ def test_a_return_started_with_the_lookahead_is_not_given_up_at_constant_speeds(
                     break
     assert started[KEEP_RIGHT_LOOKAHEAD] >= 100 and given_up[KEEP_RIGHT_LOOKAHEAD] == 0
     assert started[0.0] > started[KEEP_RIGHT_LOOKAHEAD] and given_up[0.0] >= 10
+
+
+def test_a_car_in_an_acceleration_lane_counts_as_in_lane_0_for_a_return() -> None:
+    """Seed 3 of the default route at t = 142.9 s: every preset began a return to lane 0 with a
+    20.9 m/s truck 20 m ahead in the acceleration lane beside it (lane -1), and gave it up 0.1-0.5 s
+    in when the truck moved into lane 0. A vehicle in a lane that ends on the right (``merging``,
+    from SUMO's lanes) counts as in lane 0 for a change into it; the same vehicle in a lane that
+    does not end (an exit lane) does not."""
+    half = (8.0 + EGO_LEN) / 2
+    truck = VehicleSnapshot("truck", 1000.0 + half + 20.0, ROAD.lane_center(-1), 20.9, 8.0, 2.5, merging=True)
+    assert not _returns(KEEP_RIGHT_LOOKAHEAD, [truck], v=29.0)
+    assert not _returns(0.0, [truck], v=29.0)  # the admission itself, not only the lookahead
+    assert _returns(KEEP_RIGHT_LOOKAHEAD, [replace(truck, merging=False)], v=29.0)
+    # far enough ahead for RSS's distance (50.4 m at 29 behind 20.9) after 4 s of closing: back right
+    far = replace(truck, s=1000.0 + half + 90.0)
+    assert rss_distance(29.0, 20.9) < 90.0 - 4.0 * (29.0 - 20.9)
+    assert _returns(KEEP_RIGHT_LOOKAHEAD, [far], v=29.0)
+
+
+def test_the_ego_merging_from_its_acceleration_lane_is_not_held_by_cars_in_it() -> None:
+    """The ego in the acceleration lane itself merges by its own rules (lcpersona.sim.merge): a car
+    ahead of it in the same lane is not moved into lane 0 for its admission."""
+    road = Road(n_lanes=2, length=5000.0, entry_end=400.0)
+    half = (4.8 + EGO_LEN) / 2
+
+    def merges(other: VehicleSnapshot) -> bool:
+        dec = LaneChangeDecider(road, DeciderConfig(), cruise_speed=30.0, ego_length=EGO_LEN)
+        dec.lane = -1
+        d = dec.update(5.0, 100.0, road.lane_center(-1), 25.0, [other])
+        return d.changing and d.target_lane == 0
+
+    ahead = VehicleSnapshot("ahead", 100.0 + half + 6.0, road.lane_center(-1), 25.0, 4.8, 1.9, merging=True)
+    assert merges(ahead)
+    assert not merges(replace(ahead, l=road.lane_center(0), merging=False))  # in lane 0 it refuses
