@@ -275,7 +275,8 @@ class _ClosedLoop:
                 break
             state = self.state = self.model.step(self.state, accel, delta, cfg.control_dt)
             s, l = road.reference.to_sl(state.x, state.y)
-            pose = EgoPose(t + cfg.control_dt, state.x, state.y, state.yaw, state.v, state.a, s, l)
+            indicator = self.target if self.target != self.lane else None
+            pose = EgoPose(t + cfg.control_dt, state.x, state.y, state.yaw, state.v, state.a, s, l, indicator)
             self.traffic.step(cfg.control_dt, pose)
 
     def _plan_cycle(self, k: int, t: float, s: float, l: float, psi: float) -> None:

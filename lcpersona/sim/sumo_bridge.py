@@ -10,9 +10,9 @@ footprints (oriented boxes) of the ego and every vehicle near it, not left to SU
 The demand, SUMO's configuration and its log are in :mod:`lcpersona.sim.sumo_process`.
 
 **Perception** places vehicles by SUMO's lanes (:attr:`Route.lane_index`, :attr:`Route.off_route`),
-with their footprint's extent along and across the road; while the ego's body reaches over a lane
-line its shadow stands in the other lane (:meth:`SumoTraffic._place_shadow`), so SUMO's drivers
-there react as to a lane-changing SUMO vehicle.
+with their footprint's extent along and across the road; while the ego indicates a change, or its
+body reaches over a lane line, its shadow stands in the other lane (:meth:`SumoTraffic._place_shadow`),
+so SUMO's drivers there react as to a lane-changing SUMO vehicle.
 """
 
 from __future__ import annotations
@@ -456,7 +456,11 @@ class SumoTraffic(SumoProcess):
         of a lane the ego cuts into would see it only once its centre crossed the line. While the
         ego's body reaches over a lane line, a shadow of it (SHADOW_ID, the ego's size and speed)
         stands in the other lane beside it, as SUMO's own lane-changing vehicles occupy a shadow lane:
-        the drivers behind react from the moment a wheel crosses the marking."""
+        the drivers behind react from the moment a wheel crosses the marking. So it does from the
+        start of a change, while the ego indicates the lane next to its own (``EgoPose.indicator``):
+        SUMO's drivers do not read an indicator, and one changing into the same lane from the other
+        side saw the ego there only once its wheel was over the line (three_lane, entering at
+        density 12: braking at 5.5 m/s^2)."""
         road = self.road
         ref = self.ref
         dpsi = ego.yaw - ref.heading(ego.s)
@@ -465,7 +469,9 @@ class SumoTraffic(SumoProcess):
         lane = road.lane_of(lc)
         lo, hi = road.lane_bounds(lane)
         target = None
-        if lc + reach > hi + SHADOW_OVERLAP and road.has_lane(lane + 1):
+        if ego.indicator is not None and abs(ego.indicator - lane) == 1 and road.has_lane(ego.indicator):
+            target = ego.indicator  # indicating: the drivers there see it coming before a wheel is over
+        elif lc + reach > hi + SHADOW_OVERLAP and road.has_lane(lane + 1):
             target = lane + 1
         elif lc - reach < lo - SHADOW_OVERLAP and road.has_lane(lane - 1):
             target = lane - 1

@@ -140,7 +140,8 @@ class LaneChangingVehicle(ConstantSpeedVehicle):
 @dataclass(frozen=True)
 class EgoPose:
     """The ego as the traffic sees it after a control step: time t [s], rear-axle position (x, y)
-    [m], heading yaw [rad], speed v [m/s], acceleration a [m/s^2], Frenet (s, l) of the rear axle."""
+    [m], heading yaw [rad], speed v [m/s], acceleration a [m/s^2], Frenet (s, l) of the rear axle,
+    and its indicator: the lane it is changing into (None when it keeps its lane)."""
 
     t: float
     x: float
@@ -150,6 +151,7 @@ class EgoPose:
     a: float
     s: float
     l: float
+    indicator: int | None = None
 
 
 class TrafficModel(Protocol):

@@ -33,10 +33,10 @@ pytestmark = pytest.mark.slow
 EMPTY = TrafficDemand(density=0.0, warmup=0.0)
 
 
-def _pose(route: Route, t: float, s: float, l: float, v: float) -> EgoPose:
+def _pose(route: Route, t: float, s: float, l: float, v: float, indicator: int | None = None) -> EgoPose:
     ref = route.road.reference
     x, y = ref.to_xy(s, l)
-    return EgoPose(t, x, y, ref.heading(s), v, 0.0, s, l)
+    return EgoPose(t, x, y, ref.heading(s), v, 0.0, s, l, indicator)
 
 
 def test_sumo_knows_the_ego_at_its_true_speed(small_net: Path) -> None:
@@ -53,9 +53,9 @@ def test_sumo_knows_the_ego_at_its_true_speed(small_net: Path) -> None:
         assert tc.vehicle.getSpeedFactor(EGO_ID) == 1.0
 
 
-def _follower_sees(route: Route, l_ego: float) -> tuple[str | None, float]:
-    """A SUMO car 20 m behind in the left lane; the ego drives 1 s at offset l_ego in the right lane.
-    Returns the car's leader and its lowest acceleration."""
+def _follower_sees(route: Route, l_ego: float, indicator: int | None = None) -> tuple[str | None, float]:
+    """A SUMO car 20 m behind in the left lane; the ego drives 1 s at offset l_ego in the right lane
+    (indicating the lane ``indicator``). Returns the car's leader and its lowest acceleration."""
     tc = load_libsumo()
     ref = route.road.reference
     with SumoTraffic(route, DEFAULT_VEHICLE, demand=EMPTY, seed=1) as traffic:
@@ -66,7 +66,7 @@ def _follower_sees(route: Route, l_ego: float) -> tuple[str | None, float]:
         s, leader, acc = s0, None, math.inf
         for k in range(1, 11):
             s += 3.0
-            traffic.step(0.1, _pose(route, 0.1 * k, s, l_ego, 30.0))
+            traffic.step(0.1, _pose(route, 0.1 * k, s, l_ego, 30.0, indicator))
             found = tc.vehicle.getLeader("f", 100.0)
             leader = found[0] if found else None
             acc = min(acc, tc.vehicle.getAcceleration("f"))
@@ -86,6 +86,22 @@ def test_the_lane_the_ego_cuts_into_sees_it_once_its_body_crosses_the_line(small
     assert leader == SHADOW_ID
     assert acc < -1.0  # it brakes for the ego cutting in 20 m ahead of it
     leader, acc = _follower_sees(route, line - half - 0.3)  # inside its own lane: no shadow
+    assert leader is None and acc > -0.5
+
+
+def test_the_lane_the_ego_indicates_sees_it_from_the_start_of_the_change(small_net: Path) -> None:
+    """three_lane entering at density 12, seed 1, normal L1-L3: 110 s in, the ego began a change
+    from lane 2 to lane 1 while a SUMO car 18 m behind in lane 0 changed into lane 1 too, seeing the
+    ego there only once its body was over the line, and braked at 4.7-5.5 m/s^2 (R157's bound: 3).
+    While the ego indicates a lane its shadow stands there, body over the line or not."""
+    route = load_route(small_net)
+    line = route.road.lane_bounds(0)[1]
+    half = DEFAULT_VEHICLE.width / 2
+    inside = line - half - 0.3  # the body inside the right lane
+    leader, acc = _follower_sees(route, inside, indicator=1)
+    assert leader == SHADOW_ID
+    assert acc < -1.0
+    leader, acc = _follower_sees(route, inside, indicator=0)  # indicating its own lane: nothing
     assert leader is None and acc > -0.5
 
 
