@@ -110,7 +110,7 @@ class LaneChangeDecider:
         lo, hi = self.road.lane_bounds(lane)
         if not self.safety:
             return admit(s, v, self.ego_length, others, lo, hi, rules=APOLLO_ONLY)
-        if lane == 0 and (self.lane or 0) >= 0 and any(o.merging for o in others):
+        if lane == 0 and self.lane is not None and self.lane >= 0 and any(o.merging for o in others):
             # a vehicle in a lane that ends on the right (an acceleration lane) moves into lane 0
             # whenever it finds a gap: a change into lane 0 counts it as there already (the ego in
             # that lane itself merges by its own rules, lcpersona.sim.merge)
